@@ -1,0 +1,10 @@
+# Core libraries: no FMI and no Python in them.
+foreach(lib multibody transceiver detector processing)
+  if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${lib}/CMakeLists.txt")
+    add_subdirectory(${lib})
+  endif()
+endforeach()
+add_subdirectory(python)
+if(PYSIM_BUILD_TESTS)
+  add_subdirectory(tests)
+endif()
