@@ -9,14 +9,14 @@ if(NOT _rc EQUAL 0 OR NOT EXISTS "${PYSIM_FMI_HEADERS}/fmi2Functions.h")
   message(FATAL_ERROR "FMI headers not found: install fmpy into ${Python_EXECUTABLE}'s environment")
 endif()
 
-add_library(pysim_fmu_common STATIC common/values.cpp)
+add_library(pysim_fmu_common STATIC common/values.cpp common/instance.cpp)
 target_include_directories(pysim_fmu_common PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/common")
 target_compile_options(pysim_fmu_common PRIVATE ${PYSIM_WARNINGS})
 
 # pysim_add_fmu(NAME <model identifier> SOURCES <adapter sources> LIBS <core libraries> RESOURCES <files>)
 # Builds <NAME>.fmu (FMI 2.0) and <NAME>-fmi3.fmu (FMI 3.0) from the same model code.
 function(pysim_add_fmu)
-  cmake_parse_arguments(F "" "NAME" "SOURCES;LIBS;RESOURCES" ${ARGN})
+  cmake_parse_arguments(F "NO_INSTALL" "NAME" "SOURCES;LIBS;RESOURCES" ${ARGN})
   set(model ${F_NAME}_model)
   add_library(${model} STATIC ${F_SOURCES})
   target_link_libraries(${model} PUBLIC pysim_fmu_common ${F_LIBS})
@@ -60,9 +60,16 @@ function(pysim_add_fmu)
       DEPENDS ${bin} ${F_NAME}_mdgen ${F_RESOURCES}
       COMMENT "Packing ${fmu_file}")
     add_custom_target(${F_NAME}_fmu${v} ALL DEPENDS "${PYSIM_STAGE_DIR}/fmus/${fmu_file}")
-    install(FILES "${PYSIM_STAGE_DIR}/fmus/${fmu_file}" DESTINATION pysim/fmus)
+    if(NOT F_NO_INSTALL)
+      install(FILES "${PYSIM_STAGE_DIR}/fmus/${fmu_file}" DESTINATION pysim/fmus)
+    endif()
   endforeach()
 endfunction()
+
+# A small test model that exercises the glue alone (tests/fmu); built with the tests, never installed.
+if(PYSIM_BUILD_TESTS)
+  add_subdirectory(common/testmodel)
+endif()
 
 foreach(fmu TransceiverPlant PhotonCountingDetector)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${fmu}/CMakeLists.txt")

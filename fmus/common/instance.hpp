@@ -1,0 +1,102 @@
+// The version-independent part of an FMU instance: the call-sequence state machine, argument checks,
+// variable storage, logging and FMU state snapshots. fmi2_wrapper.cpp and fmi3_wrapper.cpp translate their
+// standard's calls into these methods; neither the model nor this class knows an FMI version.
+#pragma once
+
+#include <cmath>
+#include <cstdio>
+#include <functional>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fmu_model.hpp"
+
+namespace pysim::fmu {
+
+//! Call-sequence states common to FMI 2.0 and FMI 3.0 co-simulation.
+enum class State { Instantiated, Initialization, Step, Terminated, Error };
+
+const char* state_name(State s);
+
+//! A snapshot of everything an instance needs to replay: what fmi2GetFMUstate / fmi3GetFMUState return.
+struct Snapshot {
+  State state;
+  double time;
+  bool initialized;
+  std::vector<uint8_t> values;  // Values::save
+  std::vector<uint8_t> model;   // Model::save_state (empty before initialization)
+};
+
+class Instance final : public Context {
+ public:
+  //! The importer's logger, already bound to its environment: (status, category, message).
+  using LogSink = std::function<void(Status, const char*, const char*)>;
+
+  Instance(std::string instance_name, std::string resource_dir, bool logging_on, LogSink sink);
+
+  // Context
+  void log(Status status, const char* fmt, ...) const override __attribute__((format(printf, 3, 4)));
+  const std::string& resource_dir() const override { return resource_dir_; }
+  const std::string& instance_name() const override { return instance_name_; }
+
+  const ModelSpec& spec() const { return spec_; }
+  State state() const { return state_; }
+  double time() const { return time_; }
+  void set_logging(bool on) { logging_on_ = on; }
+  bool logging_on() const { return logging_on_; }
+
+  //! Checks that `function` may be called in the current state; logs and returns false otherwise.
+  bool allowed(const char* function, std::initializer_list<State> states) const;
+
+  // Lifecycle
+  Status enter_initialization(double start_time);
+  Status exit_initialization();
+  Status do_step(double current_time, double step_size);
+  Status terminate();
+  Status reset();
+
+  // Variable access: var is an index into spec().variables, elem an element of it.
+  //! Checks the value against the type, causality, state, finiteness and min/max, then stores it.
+  Status set_real(const char* function, int var, int elem, double value);
+  Status set_integer(const char* function, int var, int elem, int32_t value);
+  Status set_boolean(const char* function, int var, int elem, bool value);
+  Status set_string(const char* function, int var, const char* value);
+  double get_real(int var, int elem) const { return values_.real(var)[elem]; }
+  int32_t get_integer(int var, int elem) const { return values_.integer(var)[elem]; }
+  bool get_boolean(int var, int elem) const { return values_.boolean(var)[elem]; }
+  const std::string& get_string(int var) const { return values_.string(var); }
+  //! Checks that a variable has the type a getter or setter expects.
+  bool check_type(const char* function, int var, VarType expected) const;
+
+  // FMU state
+  std::unique_ptr<Snapshot> snapshot() const;
+  Status restore(const Snapshot& s);
+  static void serialize(const Snapshot& s, std::vector<uint8_t>& out, const std::string& token);
+  //! Parses bytes written by serialize; logs and returns nullptr if they are not a state of this model.
+  std::unique_ptr<Snapshot> deserialize(const uint8_t* data, size_t size) const;
+
+  //! Moves to Error after a failure of the model or of an argument, and returns Status::Error.
+  Status fail();
+
+ private:
+  Status settable(const char* function, int var) const;
+  bool recreate_model();
+
+  const ModelSpec& spec_;
+  std::string instance_name_;
+  std::string resource_dir_;
+  bool logging_on_;
+  LogSink sink_;
+  State state_ = State::Instantiated;
+  double time_ = 0.0;
+  double start_time_ = 0.0;
+  bool initialized_ = false;
+  Values values_;
+  std::unique_ptr<Model> model_;
+};
+
+//! Turns an FMI 2 resource URI ("file:///abs/path" or "file:/abs/path") into a path; "" if not a file URI.
+std::string path_from_file_uri(const char* uri);
+
+}  // namespace pysim::fmu

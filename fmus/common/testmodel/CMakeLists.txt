@@ -1,0 +1,1 @@
+pysim_add_fmu(NAME GlueTestOscillator SOURCES model.cpp NO_INSTALL)
