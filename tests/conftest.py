@@ -1,4 +1,4 @@
-"""Fixtures for the FMU tests."""
+"""Fixtures shared by the test folders: FMU drivers (see tests/support/fmu_support.py)."""
 from __future__ import annotations
 
 import shutil

@@ -1,0 +1,118 @@
+"""Speed of the TransceiverPlant FMU (FMI 2) per 1 ms communication step.
+
+Two drivers on the same FMU and the same inputs, in one run:
+- raw: fmpy's low-level FMU2Slave with the ctypes entry points called directly on preallocated arrays
+  (how pysim's master drives it);
+- baseline: fmpy.simulate_fmu with the same input signal table.
+Inputs: MRO-like basebody motion (the environment's `mro-orbit-highrate` case when available, otherwise a
+sum of sinusoids with the paper's amplitudes) and voice-coil forces. Prints microseconds per step and the ratio.
+
+Usage: python benchmarks/bench_plant.py [--steps N]
+"""
+from __future__ import annotations
+
+import argparse
+import ctypes
+import shutil
+import tempfile
+import time
+
+import fmpy
+import numpy as np
+from fmpy.fmi2 import FMU2Slave
+
+import pysim
+
+H = 1e-3
+
+
+def base_motion(n: int):
+    t = H * np.arange(n)
+    # 1 mrad-class slow attitude motion plus a 0.5 urad 40 Hz wheel mode, per axis (DESIGN: the paper's MRO
+    # properties); small angles -> quaternion, with consistent rate and acceleration.
+    f = np.array([0.02, 0.013, 0.027])
+    a = np.array([5e-4, 4e-4, 3e-4])
+    ang = a * np.sin(2 * np.pi * f * t[:, None]) + 5e-7 * np.sin(2 * np.pi * 40.0 * t[:, None])
+    w = a * 2 * np.pi * f * np.cos(2 * np.pi * f * t[:, None]) + 5e-7 * 2 * np.pi * 40 * np.cos(2 * np.pi * 40 * t[:, None])
+    dw = -a * (2 * np.pi * f) ** 2 * np.sin(2 * np.pi * f * t[:, None]) - 5e-7 * (2 * np.pi * 40) ** 2 * np.sin(2 * np.pi * 40 * t[:, None])
+    q = np.column_stack([ang / 2, np.sqrt(1 - np.sum((ang / 2) ** 2, axis=1))])
+    f_vc = 1e-3 * np.sin(2 * np.pi * 0.5 * t[:, None] + np.arange(6))
+    return t, q, w, dw, f_vc
+
+
+def run_raw(path, n, inputs):
+    md = fmpy.read_model_description(str(path))
+    names = {v.name: v.valueReference for v in md.modelVariables}
+    in_names = [f"basebody.q[{i}]" for i in range(1, 5)] + [f"basebody.w[{i}]" for i in range(1, 4)] + \
+               [f"basebody.dw[{i}]" for i in range(1, 4)] + [f"voicecoil.f[{i}]" for i in range(1, 7)]
+    out_names = [v.name for v in md.modelVariables if v.causality == "output"]
+    vr_in = (ctypes.c_uint * len(in_names))(*[names[k] for k in in_names])
+    vr_out = (ctypes.c_uint * len(out_names))(*[names[k] for k in out_names])
+    val_in = (ctypes.c_double * len(in_names))()
+    val_out = (ctypes.c_double * len(out_names))()
+    buf_in = np.frombuffer(val_in, dtype=np.float64)
+    buf_out = np.frombuffer(val_out, dtype=np.float64)
+    t, q, w, dw, f_vc = inputs
+    table = np.hstack([q, w, dw, f_vc])
+    unzip = tempfile.mkdtemp()
+    fmpy.extract(str(path), unzip)
+    fmu = FMU2Slave(guid=md.guid, unzipDirectory=unzip, modelIdentifier=md.coSimulation.modelIdentifier, instanceName="b")
+    fmu.instantiate()
+    fmu.setupExperiment(startTime=0.0)
+    fmu.enterInitializationMode()
+    fmu.exitInitializationMode()
+    set_real, get_real, do_step, comp = fmu.fmi2SetReal, fmu.fmi2GetReal, fmu.fmi2DoStep, fmu.component
+    out = np.empty((n, len(out_names)))
+    t0 = time.perf_counter()
+    for k in range(n):
+        buf_in[:] = table[k]
+        set_real(comp, vr_in, len(in_names), val_in)
+        do_step(comp, k * H, H, 1)
+        get_real(comp, vr_out, len(out_names), val_out)
+        out[k] = buf_out
+    elapsed = time.perf_counter() - t0
+    fmu.terminate()
+    fmu.freeInstance()
+    shutil.rmtree(unzip, ignore_errors=True)
+    return elapsed, out
+
+
+def run_simulate_fmu(path, n, inputs):
+    t, q, w, dw, f_vc = inputs
+    cols = [("time", np.float64)] + [(f"basebody.q[{i}]", np.float64) for i in range(1, 5)] + \
+           [(f"basebody.w[{i}]", np.float64) for i in range(1, 4)] + [(f"basebody.dw[{i}]", np.float64) for i in range(1, 4)] + \
+           [(f"voicecoil.f[{i}]", np.float64) for i in range(1, 7)]
+    sig = np.zeros(n, dtype=cols)
+    sig["time"] = t
+    for i in range(4):
+        sig[f"basebody.q[{i + 1}]"] = q[:, i]
+    for i in range(3):
+        sig[f"basebody.w[{i + 1}]"] = w[:, i]
+        sig[f"basebody.dw[{i + 1}]"] = dw[:, i]
+    for i in range(6):
+        sig[f"voicecoil.f[{i + 1}]"] = f_vc[:, i]
+    t0 = time.perf_counter()
+    fmpy.simulate_fmu(str(path), start_time=0.0, stop_time=(n - 1) * H, step_size=H, output_interval=H,
+                      input=sig, output=["uplink.x", "uplink.y", "lvdt.s[1]"])
+    return time.perf_counter() - t0
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--steps", type=int, default=20000)
+    args = ap.parse_args(argv)
+    path = pysim.fmu_path("TransceiverPlant", 2)
+    inputs = base_motion(args.steps)
+    raw, _ = run_raw(path, args.steps, inputs)
+    base = run_simulate_fmu(path, args.steps, inputs)
+    us_raw = raw / args.steps * 1e6
+    us_base = base / args.steps * 1e6
+    print(f"TransceiverPlant FMI 2, {args.steps} steps of {H * 1e3:g} ms")
+    print(f"{'driver':<32}{'us/step':>10}{'ratio':>8}")
+    print(f"{'raw fmpy calls (preallocated)':<32}{us_raw:>10.1f}{1.0:>8.2f}")
+    print(f"{'fmpy.simulate_fmu (baseline)':<32}{us_base:>10.1f}{us_base / us_raw:>8.2f}")
+    print(f"real-time factor of the plant alone (raw): {1e3 * H * 1e3 / us_raw:.0f}x")
+
+
+if __name__ == "__main__":
+    main()
