@@ -1,0 +1,185 @@
+"""The ``pysim`` command line (ICD.md): ``run``, ``scenarios``, ``validate``.
+
+Exit codes: 0 the run completed (whether or not the requirements were met), 1 the simulation failed,
+2 bad input (the message names the file, the key and what was expected).
+"""
+from __future__ import annotations
+
+import argparse
+import math
+import sys
+import time
+from pathlib import Path
+from typing import Sequence, TextIO
+
+EXIT_OK, EXIT_FAILED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+class ProgressBar:
+    """A one-line progress bar, drawn only on a terminal so CI logs stay clean.
+
+    Parameters
+    ----------
+    stream : file
+        Where to draw (stdout).
+    h : float
+        [s] step, to show simulated time.
+    """
+
+    def __init__(self, stream: TextIO, h: float):
+        self.stream = stream
+        self.h = h
+        self.active = bool(getattr(stream, "isatty", lambda: False)())
+        self._last = 0.0
+        self._start = time.perf_counter()
+
+    def __call__(self, k: int, n: int) -> None:
+        if not self.active:
+            return
+        now = time.perf_counter()
+        if k < n and now - self._last < 0.1:
+            return
+        self._last = now
+        frac = k / n if n else 1.0
+        width = 30
+        bar = "#" * int(round(frac * width))
+        elapsed = now - self._start
+        self.stream.write(f"\r[{bar:<{width}s}] {100 * frac:5.1f}%  t = {k * self.h:8.2f} / {n * self.h:.2f} s"
+                          f"  wall {elapsed:6.1f} s")
+        if k >= n:
+            self.stream.write("\n")
+        self.stream.flush()
+
+
+def _error(message: str) -> None:
+    print(f"pysim: error: {message}", file=sys.stderr)
+
+
+def _parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="pysim", description="Pointing, acquisition and tracking simulation "
+                                "of a deep-space optical-communication terminal.")
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+    r = sub.add_parser("run", help="run a closed-loop scenario and write summary.json, timeseries.nc and "
+                       "the figures")
+    r.add_argument("scenario", nargs="?", default="paper", metavar="SCENARIO",
+                   help="built-in scenario name or TOML file (default: paper)")
+    r.add_argument("--out", metavar="DIR", help="output folder (default: out/<scenario name>)")
+    r.add_argument("--seed", metavar="N", type=int, help="master seed, replaces the scenario's")
+    r.add_argument("--duration", metavar="S", type=float, help="simulated time [s], replaces the scenario's")
+    r.add_argument("--no-figures", action="store_true", help="write summary.json and timeseries.nc only")
+    sub.add_parser("scenarios", help="list the built-in scenarios")
+    v = sub.add_parser("validate", help="check the installed FMUs (fmpy validation and a short run)")
+    v.add_argument("--duration", metavar="S", type=float, default=0.2,
+                   help="simulated time of the short run [s] (default 0.2)")
+    return p
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of the ``pysim`` console script; returns the exit code."""
+    args = _parser().parse_args(argv)
+    if args.command == "scenarios":
+        return _scenarios()
+    if args.command == "validate":
+        return _validate(args.duration)
+    return _run(args)
+
+
+def _scenarios() -> int:
+    from .scenario import ScenarioError, builtin_names, load_scenario
+
+    status = EXIT_OK
+    for name in builtin_names():
+        try:
+            sc = load_scenario(name)
+            print(f"{name:22s} {sc.duration_s:7.1f} s  {sc.description}")
+        except ScenarioError as e:  # a broken installation: say so, keep listing
+            print(f"{name:22s} INVALID: {e}")
+            status = EXIT_BAD_INPUT
+    return status
+
+
+def _run(args: argparse.Namespace) -> int:
+    from .scenario import ScenarioError, load_scenario, with_overrides
+
+    # Everything is checked before anything is created.
+    try:
+        sc = load_scenario(args.scenario)
+        if args.seed is not None or args.duration is not None:
+            if args.duration is not None and not math.isfinite(args.duration):
+                raise ScenarioError(f"--duration = {args.duration!r}: expected a finite number of seconds > 0")
+            sc = with_overrides(sc, seed=args.seed, duration=args.duration)
+    except ScenarioError as e:
+        _error(str(e))
+        return EXIT_BAD_INPUT
+    out = Path(args.out) if args.out else Path("out") / sc.name
+    if out.exists() and not out.is_dir():
+        _error(f"--out {out}: exists and is not a folder")
+        return EXIT_BAD_INPUT
+
+    from .master import CoSimulation, SimulationError
+
+    bar = ProgressBar(sys.stdout, sc.rates.h_s)
+    try:
+        with CoSimulation() as sim:
+            result = sim.run(sc, progress=bar)
+    except SimulationError as e:
+        if bar.active:
+            sys.stdout.write("\n")
+        _error(str(e))
+        if e.result is not None:
+            written = e.result.save(out, figures=False)
+            print(f"partial results: {', '.join(str(p) for p in written)}", file=sys.stderr)
+        return EXIT_FAILED
+    except (FileNotFoundError, OSError) as e:  # FMUs not installed, unreadable environment files
+        _error(str(e))
+        return EXIT_FAILED
+    written = result.save(out, figures=not args.no_figures)
+    from .results import requirements_table
+
+    s = result.summary
+    print(f"scenario {s['scenario']}, seed {s['seed']}: {s['duration_s']:.2f} s simulated in "
+          f"{s['wall_time_s']:.1f} s ({s['real_time_factor']:.1f}x real time)")
+    print(requirements_table(s))
+    print(f"written: {', '.join(str(p) for p in written)}")
+    return EXIT_OK
+
+
+def _validate(duration: float) -> int:
+    import fmpy.validation
+
+    from . import FMU_NAMES, fmu_path
+
+    ok = True
+    for name in FMU_NAMES:
+        for version in (2, 3):
+            try:
+                path = fmu_path(name, version)
+            except FileNotFoundError as e:
+                print(f"{name} (FMI {version}): MISSING ({e})")
+                ok = False
+                continue
+            problems = fmpy.validation.validate_fmu(str(path))
+            print(f"{name} (FMI {version}): {'OK' if not problems else 'INVALID'}  {path}")
+            for p in problems:
+                print(f"  - {p}")
+            ok &= not problems
+    if not ok:
+        return EXIT_FAILED
+    from .master import SimulationError
+    from .scenario import ScenarioError, run
+
+    try:
+        res = run("paper", duration=duration)
+    except (SimulationError, ScenarioError, OSError) as e:
+        print(f"short closed-loop run: FAILED\n{e}")
+        return EXIT_FAILED
+    import numpy as np
+
+    finite = bool(np.isfinite(res.dataset["uplink_true"].values).all())
+    print(f"short closed-loop run ({res.summary['duration_s']:.3f} s of paper): "
+          f"{'OK' if finite else 'FAILED (non-finite spot positions)'}")
+    return EXIT_OK if finite else EXIT_FAILED
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

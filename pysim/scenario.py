@@ -1,0 +1,468 @@
+"""Scenarios: every parameter of a closed-loop run, read from TOML and checked before anything runs.
+
+A scenario file has a few top-level keys and one table per part of the simulation::
+
+    name = "paper"
+    description = "..."
+    duration_s = 60.0
+    seed = 1
+    stop_at_mode3 = false
+
+    [rates]           communication step and detector frame
+    [disturbance]     basebody motion case and scale (pysim.environment.disturbance)
+    [scintillation]   uplink scintillation case and link budget (pysim.environment.scintillation)
+    [plant]           TransceiverPlant.fmu parameters
+    [detector]        PhotonCountingDetector.fmu parameters and the downlink flux
+    [processing]      detector processing (pysim._core), when present
+    [control]         the flight software's ControlConfig (pysim.control)
+    [initial_error]   pointing error of the star-tracker placement
+    [analysis]        settling time and PSD settings of the summary
+    [requirements]    the pointing requirements
+
+Every key, its type, unit and range is in docs/master.md. Unknown keys, wrong types and out-of-range
+values raise :class:`ScenarioError`, whose message names the file, the key path, the value and what was
+expected; the command line turns it into exit code 2.
+"""
+from __future__ import annotations
+
+import dataclasses
+import math
+import tomllib
+import types
+import typing
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from .results import Requirements, Result
+
+BUILTIN_DIR = Path(__file__).with_name("scenarios")
+
+DISTURBANCE_CASES = ("mro-orbit", "mro-orbit-highrate", "mro-cruise", "mlcd")
+SCINTILLATION_CASES = ("1beam-20urad", "8beam-20urad", "1beam-40urad", "8beam-40urad",
+                       "1beam-20urad-offset", "8beam-20urad-offset")
+
+
+class ScenarioError(ValueError):
+    """A scenario (file, key or value) is not acceptable; the message says where and why."""
+
+
+def param(default: Any, doc: str, unit: str = "-", *, lo: float | None = None, hi: float | None = None,
+          lo_open: bool = False, hi_open: bool = False, choices: tuple | None = None,
+          length: int | None = None) -> Any:
+    """A scenario key: default, documentation, unit and the accepted range (checked on load)."""
+    meta = dict(doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, choices=choices,
+                length=length)
+    if isinstance(default, (list, tuple)):
+        return field(default_factory=lambda: list(default), metadata=meta)
+    return field(default=default, metadata=meta)
+
+
+# --------------------------------------------------------------------------------------------------
+# The tables of a scenario file
+# --------------------------------------------------------------------------------------------------
+
+@dataclass
+class Rates:
+    """[rates] communication step and detector integration (DESIGN.md defaults)."""
+
+    h_s: float = param(1e-3, "communication step h", "s", lo=1e-6, hi=0.1)
+    steps_per_frame: int = param(10, "steps per detector integration (T_int = steps_per_frame h)",
+                                 lo=1, hi=10000)
+
+
+@dataclass
+class DisturbanceConfig:
+    """[disturbance] basebody attitude motion (paper 2.3)."""
+
+    case: str = param("mro-orbit-highrate", "pysim.environment.disturbance case or attitude file "
+                      "(relative to the scenario file)")
+    scale: float = param(1.0, "factor on the attitude motion, for trade studies", lo=0.0, hi=1e3)
+
+
+@dataclass
+class ScintillationConfig:
+    """[scintillation] uplink irradiance case and its conversion to flux (paper 2.4)."""
+
+    case: str = param("8beam-20urad", "pysim.environment.scintillation case or data file "
+                      "(relative to the scenario file)")
+
+
+@dataclass
+class PlantConfig:
+    """[plant] TransceiverPlant.fmu parameters."""
+
+    lvdt_noise_density: float = param(1e-9, "LVDT white noise density (lvdt.noise_density)", "m/sqrt(Hz)",
+                                      lo=0.0, hi=1e-3)
+
+
+@dataclass
+class DetectorConfig:
+    """[detector] PhotonCountingDetector.fmu parameters and the downlink beam flux."""
+
+    slot_time_s: float = param(2.5e-4, "command-channel slot T_s (slot_time); 4 slots per period",
+                               "s", lo=0.0, lo_open=True, hi=1.0)
+    counter_offset: float = param(0.0, "up-down counter offset E as a fraction of a slot (counter_offset)",
+                                  lo=0.0, hi=1.0, hi_open=True)
+    background_flux: float = param(1e4, "uniform background per pixel (background.flux)",
+                                   "photons/s/pixel", lo=0.0, hi=1e12)
+    uplink_sigma_px: float = param(0.5, "Gaussian uplink spot width (uplink.sigma)", "px",
+                                   lo=0.0, lo_open=True, hi=64.0)
+    downlink_sigma_px: float = param(0.5, "Gaussian downlink spot width (downlink.sigma)", "px",
+                                     lo=0.0, lo_open=True, hi=64.0)
+    earth_diameter_px: float = param(4.0, "Earth disc diameter (earth.diameter)", "px", lo=0.0, hi=128.0)
+    earth_flux: float = param(5e4, "Earth brightness (earth.flux)", "photons/s/pixel", lo=0.0, hi=1e12)
+    earth_phase: float = param(1.0, "Earth phase: 1 full, 0.5 half, smaller crescent (earth.phase)",
+                               lo=0.0, hi=1.0)
+    earth_offset_px: list[float] = param([2.0, 0.0], "Earth centre relative to the uplink spot "
+                                         "(earth.offset)", "px", length=2, lo=-1e3, hi=1e3)
+    downlink_flux: float = param(1e7, "downlink beam flux on the array while the laser is on "
+                                 "(downlink.flux)", "photons/s", lo=0.0, hi=1e15)
+
+
+@dataclass
+class InitialErrorConfig:
+    """[initial_error] uplink pointing error left by the star-tracker placement (paper 3.4)."""
+
+    sigma_px: float = param(75.0, "1-sigma per axis of the random part (120 arcsec star tracker = 75 px)",
+                            "px", lo=0.0, hi=1e4)
+    offset_px: list[float] = param([0.0, 0.0], "fixed part, added to the random draw", "px", length=2,
+                                   lo=-1e4, hi=1e4)
+
+
+@dataclass
+class AnalysisConfig:
+    """[analysis] how the summary is computed."""
+
+    settle_s: float = param(5.0, "settling time after entering mode 3 before the jitter statistics",
+                            "s", lo=0.0, hi=1e6)
+    psd_nperseg: int = param(256, "Welch segment length of the centroid-noise PSD (frames)", lo=16,
+                             hi=1 << 20)
+
+
+@dataclass
+class RequirementsConfig:
+    """[requirements] pointing requirements, 1 sigma per axis (paper section 4)."""
+
+    uplink_jitter_urad: float = param(2.0, "uplink jitter limit", "urad", lo=0.0, lo_open=True, hi=1e6)
+    downlink_inertial_jitter_urad: float = param(0.9, "inertial downlink jitter limit", "urad",
+                                                 lo=0.0, lo_open=True, hi=1e6)
+
+
+@dataclass
+class Scenario:
+    """Every parameter of a closed-loop run. Built from TOML by :func:`load_scenario`."""
+
+    name: str = param("unnamed", "scenario name, recorded in summary.json")
+    description: str = param("", "one line for `pysim scenarios`")
+    duration_s: float = param(60.0, "simulated time", "s", lo=0.0, lo_open=True, hi=1e6)
+    seed: int = param(1, "master seed; every random stream is derived from it", lo=0, hi=2**63 - 1)
+    stop_at_mode3: bool = param(False, "end the run when mode 3 is first reached (acquisition studies)")
+    rates: Rates = field(default_factory=Rates)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    scintillation: ScintillationConfig = field(default_factory=ScintillationConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    initial_error: InitialErrorConfig = field(default_factory=InitialErrorConfig)
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+    requirements: RequirementsConfig = field(default_factory=RequirementsConfig)
+    source: str = field(default="<defaults>", metadata=dict(internal=True))  # file it came from
+
+    @property
+    def n_steps(self) -> int:
+        """Number of communication steps, ``duration_s / h_s`` (checked to be an integer on load)."""
+        return int(round(self.duration_s / self.rates.h_s))
+
+    def requirement_limits(self) -> Requirements:
+        """The requirements as :class:`pysim.results.Requirements`."""
+        r = self.requirements
+        return Requirements(r.uplink_jitter_urad, r.downlink_inertial_jitter_urad)
+
+
+# --------------------------------------------------------------------------------------------------
+# TOML -> dataclasses, with errors that name the key
+# --------------------------------------------------------------------------------------------------
+
+def _type_name(tp: Any) -> str:
+    origin = typing.get_origin(tp)
+    if origin in (list, tuple):
+        args = typing.get_args(tp)
+        return f"array of {_type_name(args[0])}" if args else "array"
+    if dataclasses.is_dataclass(tp):
+        return "table"
+    return {float: "number", int: "integer", bool: "true or false", str: "string"}.get(tp, str(tp))
+
+
+def _convert(value: Any, tp: Any, meta: dict, where: str) -> Any:
+    """Check one TOML value against a field's type and range; return it as the field's type."""
+    def fail(expected: str) -> typing.NoReturn:
+        raise ScenarioError(f"{where} = {value!r}: expected {expected}")
+
+    origin = typing.get_origin(tp)
+    if origin in (typing.Union, types.UnionType):
+        options = [a for a in typing.get_args(tp) if a is not type(None)]
+        errors = []
+        for option in options:
+            try:
+                return _convert(value, option, meta, where)
+            except ScenarioError as e:
+                errors.append(str(e))
+        fail(" or ".join(_type_name(o) for o in options))
+    if tp is bool:
+        if not isinstance(value, bool):
+            fail("true or false")
+        return value
+    if tp is int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            fail("an integer" + _range_text(meta))
+        _check_range(value, meta, fail)
+        return value
+    if tp is float:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            fail("a number" + _range_text(meta))
+        if not math.isfinite(value):
+            fail("a finite number" + _range_text(meta))
+        _check_range(value, meta, fail)
+        return float(value)
+    if tp is str:
+        if not isinstance(value, str):
+            fail("a string")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            fail("one of " + ", ".join(repr(c) for c in choices))
+        return value
+    if origin in (list, tuple):
+        (elem,) = typing.get_args(tp)[:1] or (Any,)
+        n = meta.get("length")
+        if not isinstance(value, list):
+            fail(f"an array of {n or 'some'} {_type_name(elem)}s")
+        if n is not None and len(value) != n:
+            fail(f"an array of {n} {_type_name(elem)}s, got {len(value)}")
+        out = [_convert(v, elem, meta, f"{where}[{i}]") for i, v in enumerate(value)]
+        return tuple(out) if origin is tuple else out
+    if dataclasses.is_dataclass(tp):
+        if not isinstance(value, dict):
+            fail("a table")
+        return _build(tp, value, where)
+    if tp is Any:
+        return value
+    fail(_type_name(tp))
+
+
+def _range_text(meta: dict) -> str:
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is None and hi is None:
+        return ""
+    left = "(" if meta.get("lo_open") else "["
+    right = ")" if meta.get("hi_open") else "]"
+    return f" in {left}{'-inf' if lo is None else lo}, {'inf' if hi is None else hi}{right}"
+
+
+def _check_range(value: float, meta: dict, fail) -> None:
+    lo, hi = meta.get("lo"), meta.get("hi")
+    if lo is not None and (value < lo or (meta.get("lo_open") and value == lo)):
+        fail("a value" + _range_text(meta))
+    if hi is not None and (value > hi or (meta.get("hi_open") and value == hi)):
+        fail("a value" + _range_text(meta))
+
+
+def _build(cls: type, table: dict, where: str) -> Any:
+    """Instance of dataclass ``cls`` from a TOML table; keys missing from the table keep their defaults."""
+    hints = typing.get_type_hints(cls)
+    fields = {f.name: f for f in dataclasses.fields(cls) if not f.metadata.get("internal")}
+    prefix = f"{where}." if where else ""
+    unknown = [k for k in table if k not in fields]
+    if unknown:
+        raise ScenarioError(f"{prefix}{unknown[0]}: unknown key (expected one of {', '.join(fields)})")
+    kwargs = {name: _convert(table[name], hints[name], dict(f.metadata), f"{prefix}{name}")
+              for name, f in fields.items() if name in table}
+    return cls(**kwargs)
+
+
+def _control_config_class() -> type | None:
+    """The flight software's ControlConfig, when pysim.control is available."""
+    try:
+        from . import control
+    except ImportError:
+        return None
+    return getattr(control, "ControlConfig", None)
+
+
+def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
+    """Build and check a :class:`Scenario` from a parsed TOML document.
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``source``, the key path, the value and what was expected.
+    """
+    try:
+        sc = _build(Scenario, data, "")
+        sc.source = source
+        _check_consistency(sc, Path(source).parent if source[:1] != "<" else Path.cwd())
+    except ScenarioError as e:
+        raise ScenarioError(f"{source}: {e}") from None
+    return sc
+
+
+def _check_consistency(sc: Scenario, base: Path) -> None:
+    """Checks that involve more than one key, or the file system."""
+    h = sc.rates.h_s
+    steps = sc.duration_s / h
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
+        raise ScenarioError(f"duration_s = {sc.duration_s!r}: expected a whole number of steps of "
+                            f"rates.h_s = {h!r} (duration_s / h_s = {steps!r})")
+    for key, cases in (("disturbance.case", DISTURBANCE_CASES), ("scintillation.case", SCINTILLATION_CASES)):
+        section, _ = key.split(".")
+        case = getattr(sc, section).case
+        if case in cases:
+            continue
+        path = Path(case) if Path(case).is_absolute() else base / case
+        if not path.is_file():
+            raise ScenarioError(f"{key} = {case!r}: expected one of {', '.join(cases)} or an existing file "
+                                f"(looked for {path})")
+        getattr(sc, section).case = str(path)
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (pysim/scenarios/*.toml)."""
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file by path, and check every value.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A built-in name (``pysim scenarios`` lists them) or a path to a ``.toml`` file.
+
+    Returns
+    -------
+    Scenario
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or unreadable, is not valid TOML, or has an unknown key, a wrong type or an
+        out-of-range value; the message names the file and the key.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if not (path.suffix == ".toml" or path.is_file() or "/" in text or "\\" in text):
+        if text not in builtin_names():
+            raise ScenarioError(f"scenario {text!r}: expected a built-in name "
+                                f"({', '.join(builtin_names())}) or a path to a .toml file")
+        path = BUILTIN_DIR / f"{text}.toml"
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({e.strerror or e})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{path}: not a valid TOML file ({e})") from None
+    return scenario_from_dict(data, str(path))
+
+
+def with_overrides(sc: Scenario, seed: int | None = None, duration: float | None = None) -> Scenario:
+    """Copy of ``sc`` with the seed and/or duration replaced, checked like a file's values."""
+    data = to_dict(sc)
+    where = {}
+    if seed is not None:
+        data["seed"] = seed
+        where["seed"] = "--seed"
+    if duration is not None:
+        data["duration_s"] = duration
+        where["duration_s"] = "--duration"
+    try:
+        out = _build(Scenario, data, "")
+        out.source = sc.source
+        _check_consistency(out, Path(sc.source).parent if sc.source[:1] != "<" else Path.cwd())
+    except ScenarioError as e:
+        msg = str(e)
+        for key, opt in where.items():
+            if msg.startswith(key):
+                msg = f"{opt} ({msg})"
+        raise ScenarioError(msg) from None
+    return out
+
+
+def to_dict(obj: Any) -> Any:
+    """The scenario (or one of its tables) as plain TOML-ready data."""
+    if dataclasses.is_dataclass(obj):
+        return {f.name: to_dict(getattr(obj, f.name)) for f in dataclasses.fields(obj)
+                if not f.metadata.get("internal")}
+    if isinstance(obj, (list, tuple)):
+        return [to_dict(v) for v in obj]
+    return obj
+
+
+def to_toml(sc: Scenario) -> str:
+    """TOML text holding every key of ``sc``, with each key's unit and meaning as a comment."""
+    lines: list[str] = []
+
+    def emit_table(obj: Any, name: str) -> None:
+        fields = [f for f in dataclasses.fields(obj) if not f.metadata.get("internal")]
+        scalars = [f for f in fields if not dataclasses.is_dataclass(getattr(obj, f.name))]
+        tables = [f for f in fields if dataclasses.is_dataclass(getattr(obj, f.name))]
+        if name and scalars:
+            lines.append(f"\n[{name}]")
+        for f in scalars:
+            v = getattr(obj, f.name)
+            doc = f.metadata.get("doc", "")
+            unit = f.metadata.get("unit", "-")
+            lines.append(f"{f.name} = {_toml_value(v)}" + (f"  # [{unit}] {doc}" if doc else ""))
+        for f in tables:
+            emit_table(getattr(obj, f.name), f"{name}.{f.name}" if name else f.name)
+
+    emit_table(sc, "")
+    return "\n".join(lines).lstrip("\n") + "\n"
+
+
+def _toml_value(v: Any) -> str:
+    if isinstance(v, bool):
+        return "true" if v else "false"
+    if isinstance(v, str):
+        return '"' + v.replace("\\", "\\\\").replace('"', '\\"') + '"'
+    if isinstance(v, float):
+        return repr(v) if math.isfinite(v) else ("inf" if v > 0 else "-inf") if not math.isnan(v) else "nan"
+    if isinstance(v, (list, tuple)):
+        return "[" + ", ".join(_toml_value(e) for e in v) + "]"
+    return str(v)
+
+
+def run(scenario: str | Path | Scenario, seed: int | None = None, duration: float | None = None,
+        progress: typing.Callable[[int, int], None] | None = None) -> Result:
+    """Run a closed-loop scenario and return its :class:`~pysim.results.Result`.
+
+    Parameters
+    ----------
+    scenario : str, Path or Scenario
+        A built-in name, a TOML path or a loaded :class:`Scenario`.
+    seed : int, optional
+        Replaces the scenario's seed.
+    duration : float, optional
+        [s] replaces the scenario's duration.
+    progress : callable(k, n), optional
+        Called now and then with the step reached and the number of steps.
+
+    Returns
+    -------
+    Result
+        ``.summary`` is the dict of summary.json, ``.dataset`` the Dataset of timeseries.nc.
+
+    Raises
+    ------
+    ScenarioError
+        Bad scenario or override (nothing ran).
+    pysim.master.SimulationError
+        An FMU failed; its ``.result`` holds the partial time series and the FMU's log.
+    """
+    from .master import CoSimulation
+
+    sc = scenario if isinstance(scenario, Scenario) else load_scenario(scenario)
+    if seed is not None or duration is not None:
+        sc = with_overrides(sc, seed, duration)
+    with CoSimulation() as sim:
+        return sim.run(sc, progress=progress)
