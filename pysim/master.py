@@ -56,7 +56,8 @@ def _log_message(env, instance_name, status, category, message):
     # own log list, so the messages of parallel instances never mix (no global mutable state).
     text = message.decode("utf-8", "replace") if message else ""
     if env:
-        ctypes.cast(env, ctypes.py_object).value.append((int(status), text))
+        # env points at the instance's py_object cell, which holds its log list
+        ctypes.cast(env, ctypes.POINTER(ctypes.py_object)).contents.value.append((int(status), text))
     else:  # an FMU instantiated by someone else through fmpy's shared logger proxy
         label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         print(f"[{label}] {text}")
@@ -76,6 +77,20 @@ def _logger():
     if _LOGGER is None:
         _LOGGER = _make_logger()
     return _LOGGER
+
+
+def _claim_logger_proxy() -> None:
+    """Point fmpy's native logger proxy (one per process) back at :func:`_log_message`.
+
+    The proxy keeps the last Python logger registered with it; another fmpy user in the same process
+    (a test driver, fmpy.simulate_fmu) may have replaced ours since our instances were created.
+    """
+    from fmpy.fmi2 import fmi2CallbackFunctions
+    from fmpy.logging import addLoggerProxy
+
+    scratch = fmi2CallbackFunctions()
+    scratch.logger = _logger()
+    addLoggerProxy(ctypes.byref(scratch))
 
 
 class FmuSlave:
@@ -119,7 +134,7 @@ class FmuSlave:
         self.component = self.fmu.component
         self.used = False
         # The raw ctypes functions: fmpy's Python wrappers only add a status check, done here.
-        f = self.fmu._functions
+        f = self._raw = self.fmu._functions
         self._set_real, self._get_real = f["fmi2SetReal"], f["fmi2GetReal"]
         self._set_int, self._get_int = f["fmi2SetInteger"], f["fmi2GetInteger"]
         self._do_step = f["fmi2DoStep"]
@@ -153,10 +168,11 @@ class FmuSlave:
         """Reset if used before, set up the experiment at ``t0`` and set parameters; leaves the FMU in
         initialization mode (set the initial inputs, then :meth:`end_init`)."""
         self.log.clear()
+        _claim_logger_proxy()
         if self.used:
-            self.check("fmi2Reset", self.fmu.fmi2Reset(self.component))
+            self.call("fmi2Reset")
         self.used = True
-        self.check("fmi2SetupExperiment", self.fmu.fmi2SetupExperiment(self.component, 0, 0.0, t0, 0, 0.0))
+        self.call("fmi2SetupExperiment", 0, 0.0, t0, 0, 0.0)
         reals = {k: v for k, v in parameters.items() if self.variables[k].type == "Real"}
         ints = {k: v for k, v in parameters.items() if self.variables[k].type in ("Integer", "Enumeration")}
         other = set(parameters) - set(reals) - set(ints)
@@ -167,18 +183,21 @@ class FmuSlave:
                 g = self.group(list(values), kind)
                 g.values[:] = list(values.values())
                 g.set()
-        self.check("fmi2EnterInitializationMode", self.fmu.fmi2EnterInitializationMode(self.component))
+        self.call("fmi2EnterInitializationMode")
 
     def end_init(self) -> None:
-        self.check("fmi2ExitInitializationMode", self.fmu.fmi2ExitInitializationMode(self.component))
+        self.call("fmi2ExitInitializationMode")
 
     def do_step(self, t: float, h: float) -> None:
         status = self._do_step(self.component, t, h, 1)
         if status > 1:
             self.fail("fmi2DoStep", status, t)
 
-    def check(self, function: str, status: int) -> None:
-        if status is not None and status > 1:
+    def call(self, function: str, *args) -> None:
+        """Call an FMI 2 function on this instance (raw ctypes: fmpy's wrappers would raise without
+        the FMU's log); Error or Fatal raises :class:`FmuError` with the log."""
+        status = self._raw[function](self.component, *args)
+        if status > 1:
             self.fail(function, status)
 
     def fail(self, function: str, status: int, t: float | None = None) -> None:

@@ -1,0 +1,86 @@
+"""The master's FMU driver on the glue's test oscillator: buffers, reset between runs, captured logs."""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from fmu_support import glue_test_fmu
+
+from pysim.master import FmuError, FmuSlave
+
+
+@pytest.fixture
+def slave():
+    s = FmuSlave(glue_test_fmu(2), "osc")
+    yield s
+    s.close()
+
+
+def _run(s: FmuSlave, steps: int, h: float, zeta: float = 0.1):
+    s.start(0.0, {"omega": 6.0, "zeta": zeta, "x0": 1.0})
+    u = s.group(s.expand("u", 2), "Real")
+    gain = s.group(s.expand("gain", 2), "Integer")
+    out = s.group(["x"], "Real")
+    u.values[:] = (0.0, 0.0)
+    u.set()
+    gain.values[:] = (1, 0)
+    gain.set()
+    s.end_init()
+    xs = []
+    for k in range(steps):
+        s.do_step(k * h, h)
+        xs.append(out.get()[0])
+    return np.array(xs)
+
+
+def test_group_io_matches_the_exact_oscillator_and_reset_repeats_it(slave):
+    h, n = 1e-2, 200
+    x = _run(slave, n, h)
+    # free damped oscillation from x0 = 1 (the model's exact discrete solution)
+    w, z = 6.0, 0.1
+    wd, a = w * math.sqrt(1 - z * z), z * w
+    t = (np.arange(n) + 1) * h
+    exact = np.exp(-a * t) * (np.cos(wd * t) + a / wd * np.sin(wd * t))
+    np.testing.assert_allclose(x, exact, rtol=0, atol=1e-12)
+    # Monte Carlo path: the same instance, reset, gives the same run bit for bit
+    again = _run(slave, n, h)
+    np.testing.assert_array_equal(x, again)
+
+
+def test_an_fmu_error_carries_the_fmu_log_message(slave):
+    with pytest.raises(FmuError) as err:
+        _run(slave, 1, 1e-2, zeta=2.0)
+    msg = str(err.value)
+    assert "fmi2ExitInitializationMode" in msg
+    assert "zeta = 2, expected < 1" in msg
+    # after the error the instance can be reset and used again
+    assert _run(slave, 3, 1e-2).shape == (3,)
+
+
+def test_a_bad_step_time_is_reported_with_the_time(slave):
+    _run(slave, 2, 1e-2)
+    with pytest.raises(FmuError) as err:
+        slave.do_step(5.0, 1e-2)
+    assert "at t = 5.000000 s" in str(err.value)
+    assert "expected" in str(err.value)
+
+
+def test_logs_of_two_instances_do_not_mix():
+    a, b = FmuSlave(glue_test_fmu(2), "a"), FmuSlave(glue_test_fmu(2), "b")
+    try:
+        _run(a, 2, 1e-2)
+        with pytest.raises(FmuError):
+            _run(b, 1, 1e-2, zeta=3.0)
+        assert any("zeta = 3" in m for _, m in b.log)
+        assert not any("zeta" in m for _, m in a.log)
+    finally:
+        a.close()
+        b.close()
+
+
+def test_unknown_variables_are_named(slave):
+    with pytest.raises(KeyError, match="no variable 'nope'"):
+        slave.group(["nope"], "Real")
+    with pytest.raises(TypeError, match="gain\\[1\\] is Integer, expected Real"):
+        slave.group(["gain[1]"], "Real")
