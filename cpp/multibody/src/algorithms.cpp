@@ -1,0 +1,376 @@
+#include "pysim/multibody/algorithms.hpp"
+
+#include <type_traits>
+
+#include <Eigen/Cholesky>
+
+namespace pysim::multibody {
+
+Data::Data(const Model& model) {
+  const auto n = static_cast<size_t>(model.num_bodies());
+  X_parent.resize(n);
+  R_IF.assign(n, Mat3::Identity());
+  r_IF.assign(n, Vec3::Zero());
+  v.assign(n, Vec6::Zero());
+  a.assign(n, Vec6::Zero());
+  c.assign(n, Vec6::Zero());
+  S.assign(n, Mat6::Zero());
+  I.resize(n);
+  for (size_t i = 0; i < n; ++i) I[i] = spatial_inertia(model.bodies()[i].mass, model.bodies()[i].inertia);
+  f_ext.assign(n, Vec6::Zero());
+  f.assign(n, Vec6::Zero());
+  IA.assign(n, Mat6::Zero());
+  Ic.assign(n, Mat6::Zero());
+  pA.assign(n, Vec6::Zero());
+  U.assign(n, Mat6::Zero());
+  Dinv.assign(n, Mat6::Zero());
+  u.assign(n, Vec6::Zero());
+  tau = Eigen::VectorXd::Zero(model.nv());
+  tau_passive = Eigen::VectorXd::Zero(model.nv());
+  ddq = Eigen::VectorXd::Zero(model.nv());
+  tau_rnea = Eigen::VectorXd::Zero(model.nv());
+  M = Eigen::MatrixXd::Zero(model.nv(), model.nv());
+}
+
+namespace {
+
+// Calls f with the joint's velocity count as a compile-time constant, so per-joint blocks are fixed-size.
+template <class F>
+void with_nv(int nv, F&& f) {
+  switch (nv) {
+    case 1: f(std::integral_constant<int, 1>{}); break;
+    case 2: f(std::integral_constant<int, 2>{}); break;
+    case 6: f(std::integral_constant<int, 6>{}); break;
+    default: break;  // the prescribed base has no coordinates
+  }
+}
+
+Vec4 unit_quaternion(const Eigen::Ref<const Eigen::VectorXd>& q, int index) {
+  Vec4 x = q.segment<4>(index);
+  return x / x.norm();
+}
+
+// jcalc (RBDA section 4.4, Table 4.1 generalised to the body frame at the mass centre): the body's rotation
+// R_pc relative to the parent (v_parent = R_pc v_body), its mass-centre position r_pc in parent axes, the
+// motion subspace S and the joint velocity product c_J = (dS/dt) dq/dt, all in body coordinates.
+void jcalc(const Body& b, const Eigen::Ref<const Eigen::VectorXd>& q, const Eigen::Ref<const Eigen::VectorXd>& v,
+           Mat3& R_pc, Vec3& r_pc, Mat6& S, Vec6& vJ, Vec6& cJ, bool with_velocity) {
+  const Vec3& bj = b.bodytojoint;  // joint point from the body's mass centre, body axes
+  S.setZero();
+  vJ.setZero();
+  cJ.setZero();
+  switch (b.joint) {
+    case JointType::Prescribed:
+      R_pc.setIdentity();
+      r_pc.setZero();
+      return;
+    case JointType::Pin: {
+      const Vec3& u = b.axis[0];
+      R_pc = axis_angle(u, q[b.q_index]);
+      r_pc = b.inbtojoint - R_pc * bj;
+      // A body point at the mass centre moves with omega x (-bodytojoint) = bodytojoint x omega.
+      S.block<3, 1>(0, 0) = u;
+      S.block<3, 1>(3, 0) = bj.cross(u);
+      if (with_velocity) vJ = S.col(0) * v[b.v_index];
+      return;
+    }
+    case JointType::UJoint: {
+      const Vec3 &u1 = b.axis[0], &u2 = b.axis[1];
+      const Mat3 R1 = axis_angle(u1, q[b.q_index]);
+      const Mat3 R2 = axis_angle(u2, q[b.q_index + 1]);
+      R_pc = R1 * R2;
+      r_pc = b.inbtojoint - R_pc * bj;
+      // omega (body axes) = R2^T u1 dtheta1 + u2 dtheta2, since pin 2 is fixed in the body.
+      const Vec3 s1 = R2.transpose() * u1;
+      S.block<3, 1>(0, 0) = s1;
+      S.block<3, 1>(0, 1) = u2;
+      S.block<3, 1>(3, 0) = bj.cross(s1);
+      S.block<3, 1>(3, 1) = bj.cross(u2);
+      if (with_velocity) {
+        const double w1 = v[b.v_index], w2 = v[b.v_index + 1];
+        vJ = S.col(0) * w1 + S.col(1) * w2;
+        // d/dt (R2^T u1) = -(u2 dtheta2) x (R2^T u1); the second column is constant.
+        const Vec3 ds1 = -w2 * u2.cross(s1);
+        cJ.head<3>() = ds1 * w1;
+        cJ.tail<3>() = bj.cross(ds1) * w1;
+      }
+      return;
+    }
+    case JointType::Free: {
+      const Vec3 p = q.segment<3>(b.q_index);
+      R_pc = rotation_of(unit_quaternion(q, b.q_index + 3));  // q_inb2body passive -> R = C^T
+      r_pc = b.inbtojoint + p - R_pc * bj;
+      // v = [dp/dt (inboard axes), omega (body axes)]: spatial velocity [omega; R^T dp/dt + bj x omega].
+      S.block<3, 3>(0, 3).setIdentity();
+      S.block<3, 3>(3, 0) = R_pc.transpose();
+      S.block<3, 3>(3, 3) = skew(bj);
+      if (with_velocity) {
+        const Vec3 pd = v.segment<3>(b.v_index);
+        const Vec3 w = v.segment<3>(b.v_index + 3);
+        vJ = S * v.segment<6>(b.v_index);
+        // d/dt R^T = -skew(omega) R^T in body axes.
+        cJ.tail<3>() = -w.cross(R_pc.transpose() * pd);
+      }
+      return;
+    }
+  }
+}
+
+void kinematics_pass(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                     bool with_velocity) {
+  const int n = model.num_bodies();
+  data.R_IF[0] = rotation_of(base.q_IF2BB / base.q_IF2BB.norm());
+  data.r_IF[0].setZero();
+  data.v[0] << base.omega_BB_BB, Vec3::Zero();  // the base's mass centre is fixed
+  data.c[0].setZero();
+  for (int i = 1; i < n; ++i) {
+    const Body& b = model.body(i);
+    const auto si = static_cast<size_t>(i), sp = static_cast<size_t>(b.parent);
+    Mat3 R_pc = Mat3::Identity();
+    Vec3 r_pc = Vec3::Zero();
+    Vec6 vJ = Vec6::Zero(), cJ = Vec6::Zero();
+    jcalc(b, q, v, R_pc, r_pc, data.S[si], vJ, cJ, with_velocity);
+    data.X_parent[si].E = R_pc.transpose();
+    data.X_parent[si].r = r_pc;
+    data.R_IF[si] = data.R_IF[sp] * R_pc;
+    data.r_IF[si] = data.r_IF[sp] + data.R_IF[sp] * r_pc;
+    if (with_velocity) {
+      data.v[si] = data.X_parent[si].apply_motion(data.v[sp]) + vJ;
+      data.c[si] = cJ + cross_motion(data.v[si], vJ);
+    }
+  }
+}
+
+// ABA passes 2 and 3 (RBDA Table 7.1) on the kinematics in data, joint forces data.tau, forces data.f_ext.
+void aba_passes(const Model& model, Data& data, const BaseMotion& base) {
+  const int n = model.num_bodies();
+  for (int i = 0; i < n; ++i) {
+    const auto si = static_cast<size_t>(i);
+    data.IA[si] = data.I[si];
+    data.pA[si] = cross_force(data.v[si], data.I[si] * data.v[si]) - data.f_ext[si];
+  }
+  for (int i = n - 1; i >= 1; --i) {
+    const Body& b = model.body(i);
+    const auto si = static_cast<size_t>(i);
+    with_nv(b.nv, [&](auto N_) {
+      constexpr int N = decltype(N_)::value;
+      const auto S = data.S[si].leftCols<N>();
+      Eigen::Matrix<double, 6, N> U = data.IA[si] * S;
+      const Eigen::Matrix<double, N, N> D = S.transpose() * U;
+      const Eigen::Matrix<double, N, N> Dinv = D.llt().solve(Eigen::Matrix<double, N, N>::Identity());
+      const Eigen::Matrix<double, N, 1> u = data.tau.segment<N>(b.v_index) - S.transpose() * data.pA[si];
+      data.U[si].leftCols<N>() = U;
+      data.Dinv[si].topLeftCorner<N, N>() = Dinv;
+      data.u[si].head<N>() = u;
+      if (b.parent > 0) {  // the base's motion is prescribed: nothing to accumulate into it
+        const auto sp = static_cast<size_t>(b.parent);
+        const Mat6 Ia = data.IA[si] - U * Dinv * U.transpose();
+        const Vec6 pa = data.pA[si] + Ia * data.c[si] + U * (Dinv * u);
+        const Mat6 X = data.X_parent[si].matrix();
+        data.IA[sp].noalias() += X.transpose() * Ia * X;
+        data.pA[sp] += data.X_parent[si].transpose_apply_force(pa);
+      }
+    });
+  }
+  data.a[0] << base.domega_BB_BB, Vec3::Zero();
+  for (int i = 1; i < n; ++i) {
+    const Body& b = model.body(i);
+    const auto si = static_cast<size_t>(i), sp = static_cast<size_t>(b.parent);
+    const Vec6 ap = data.X_parent[si].apply_motion(data.a[sp]) + data.c[si];
+    with_nv(b.nv, [&](auto N_) {
+      constexpr int N = decltype(N_)::value;
+      const Eigen::Matrix<double, N, 1> qdd =
+          data.Dinv[si].topLeftCorner<N, N>() *
+          (data.u[si].head<N>() - data.U[si].leftCols<N>().transpose() * ap);
+      data.ddq.segment<N>(b.v_index) = qdd;
+      data.a[si] = ap + data.S[si].leftCols<N>() * qdd;
+    });
+  }
+}
+
+}  // namespace
+
+void forward_kinematics(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v) {
+  kinematics_pass(model, data, base, q, v, true);
+}
+
+void compute_forces(const Model& model, Data& data, ConstRef q, ConstRef v, ConstRef point_force) {
+  for (auto& f : data.f_ext) f.setZero();
+  data.potential_energy = 0.0;
+  data.tau_passive.setZero();
+
+  for (const Bushing& e : model.bushings()) {
+    const auto A = static_cast<size_t>(e.body_a), B = static_cast<size_t>(e.body_b);
+    const Mat3 R_AB = data.R_IF[A].transpose() * data.R_IF[B];
+    const Vec3 x_PA = data.r_IF[A] + data.R_IF[A] * e.location_a;
+    const Vec3 x_PB = data.r_IF[B] + data.R_IF[B] * e.location_b;
+    const Vec3 delta = data.R_IF[A].transpose() * (x_PB - x_PA);
+    const Vec3 w_A = data.v[A].head<3>(), w_B = data.v[B].head<3>();
+    const Vec3 vP_A = data.v[A].tail<3>() + w_A.cross(e.location_a);
+    const Vec3 vP_B = data.v[B].tail<3>() + w_B.cross(e.location_b);
+    // d(delta)/dt in A axes: relative velocity minus the turning of A's axes.
+    const Vec3 ddelta = R_AB * vP_B - vP_A - w_A.cross(delta);
+    const Vec4 qr = quaternion_from_rotation(R_AB);  // w >= 0
+    const Vec3 eps = qr.head<3>();
+    const Mat3 G = qr[3] * Mat3::Identity() + skew(eps);  // d(2 eps)/dt = G omega_rel (body B axes)
+    const Vec3 phi = 2.0 * eps;
+    const Vec3 w_rel_B = w_B - R_AB.transpose() * w_A;
+    Vec6 e6, de6;
+    e6 << delta, phi;
+    de6 << ddelta, G * w_rel_B;
+    const Vec6 y = e.stiffness * e6 + e.damping * de6;
+    data.potential_energy += 0.5 * e6.dot(e.stiffness * e6);
+    const Vec3 F = y.head<3>(), Mphi = y.tail<3>();
+    // On B: -F at the point (B axes) and the torque conjugate to omega_rel; on A the reactions, applied at
+    // the same place (the point fixed in B), so that the pair does no work except through e.
+    const Vec3 fB = -R_AB.transpose() * F;
+    const Vec3 tB = -G.transpose() * Mphi;
+    data.f_ext[B].head<3>() += e.location_b.cross(fB) + tB;
+    data.f_ext[B].tail<3>() += fB;
+    const Vec3 lA = e.location_a + delta;
+    data.f_ext[A].head<3>() += lA.cross(F) - R_AB * tB;
+    data.f_ext[A].tail<3>() += F;
+  }
+
+  const auto& pfs = model.point_forces();
+  for (size_t k = 0; k < pfs.size(); ++k) {
+    const PointForce& e = pfs[k];
+    const double mag = point_force[static_cast<Eigen::Index>(k)];
+    const auto A = static_cast<size_t>(e.body_a), B = static_cast<size_t>(e.body_b);
+    const Mat3 R_AB = data.R_IF[A].transpose() * data.R_IF[B];
+    const Vec3 fA = e.direction_a * mag;  // on B, in A axes
+    const Vec3 fB = R_AB.transpose() * fA;
+    data.f_ext[B].head<3>() += e.location_b.cross(fB);
+    data.f_ext[B].tail<3>() += fB;
+    const Vec3 x_PB = data.r_IF[B] + data.R_IF[B] * e.location_b;
+    const Vec3 lA = data.R_IF[A].transpose() * (x_PB - data.r_IF[A]);
+    data.f_ext[A].head<3>() -= lA.cross(fA);
+    data.f_ext[A].tail<3>() -= fA;
+  }
+
+  for (const Body& b : model.bodies()) {
+    const int np = b.joint == JointType::Pin ? 1 : b.joint == JointType::UJoint ? 2 : 0;
+    for (int k = 0; k < np; ++k) {
+      const double th = q[b.q_index + k], w = v[b.v_index + k];
+      data.tau_passive[b.v_index + k] = -b.spring[k] * th - b.damping[k] * w;
+      data.potential_energy += 0.5 * b.spring[k] * th * th;
+    }
+  }
+}
+
+const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                            ConstRef qdd, bool use_external_forces) {
+  kinematics_pass(model, data, base, q, v, true);
+  const int n = model.num_bodies();
+  data.a[0] << base.domega_BB_BB, Vec3::Zero();
+  for (int i = 1; i < n; ++i) {
+    const Body& b = model.body(i);
+    const auto si = static_cast<size_t>(i), sp = static_cast<size_t>(b.parent);
+    Vec6 a = data.X_parent[si].apply_motion(data.a[sp]) + data.c[si];
+    with_nv(b.nv, [&](auto N_) {
+      constexpr int N = decltype(N_)::value;
+      a += data.S[si].leftCols<N>() * qdd.segment<N>(b.v_index);
+    });
+    data.a[si] = a;
+    data.f[si] = data.I[si] * a + cross_force(data.v[si], data.I[si] * data.v[si]);
+    if (use_external_forces) data.f[si] -= data.f_ext[si];
+  }
+  for (int i = n - 1; i >= 1; --i) {
+    const Body& b = model.body(i);
+    const auto si = static_cast<size_t>(i);
+    with_nv(b.nv, [&](auto N_) {
+      constexpr int N = decltype(N_)::value;
+      data.tau_rnea.segment<N>(b.v_index) = data.S[si].leftCols<N>().transpose() * data.f[si];
+    });
+    if (b.parent > 0)
+      data.f[static_cast<size_t>(b.parent)] += data.X_parent[si].transpose_apply_force(data.f[si]);
+  }
+  return data.tau_rnea;
+}
+
+const Eigen::MatrixXd& crba(const Model& model, Data& data, ConstRef q) {
+  kinematics_pass(model, data, BaseMotion{}, q, q.head(0), false);
+  const int n = model.num_bodies();
+  for (int i = 0; i < n; ++i) data.Ic[static_cast<size_t>(i)] = data.I[static_cast<size_t>(i)];
+  for (int i = n - 1; i >= 1; --i) {
+    const Body& b = model.body(i);
+    if (b.parent > 0) {
+      const Mat6 X = data.X_parent[static_cast<size_t>(i)].matrix();
+      data.Ic[static_cast<size_t>(b.parent)].noalias() += X.transpose() * data.Ic[static_cast<size_t>(i)] * X;
+    }
+  }
+  data.M.setZero();
+  for (int i = 1; i < n; ++i) {
+    const Body& bi = model.body(i);
+    const auto si = static_cast<size_t>(i);
+    with_nv(bi.nv, [&](auto N_) {
+      constexpr int N = decltype(N_)::value;
+      Eigen::Matrix<double, 6, N> F = data.Ic[si] * data.S[si].leftCols<N>();
+      data.M.block<N, N>(bi.v_index, bi.v_index) = data.S[si].leftCols<N>().transpose() * F;
+      int j = i;
+      while (model.body(j).parent > 0) {
+        for (int k = 0; k < N; ++k) F.col(k) = data.X_parent[static_cast<size_t>(j)].transpose_apply_force(F.col(k));
+        j = model.body(j).parent;
+        const Body& bj = model.body(j);
+        with_nv(bj.nv, [&](auto M_) {
+          constexpr int NJ = decltype(M_)::value;
+          const Eigen::Matrix<double, NJ, N> Mji = data.S[static_cast<size_t>(j)].leftCols<NJ>().transpose() * F;
+          data.M.block<NJ, N>(bj.v_index, bi.v_index) = Mji;
+          data.M.block<N, NJ>(bi.v_index, bj.v_index) = Mji.transpose();
+        });
+      }
+    });
+  }
+  return data.M;
+}
+
+const Eigen::VectorXd& aba(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                           ConstRef tau) {
+  kinematics_pass(model, data, base, q, v, true);
+  for (auto& f : data.f_ext) f.setZero();
+  data.tau = tau;
+  aba_passes(model, data, base);
+  return data.ddq;
+}
+
+const Eigen::VectorXd& forward_dynamics(const Model& model, Data& data, const BaseMotion& base, ConstRef q,
+                                        ConstRef v, ConstRef tau, ConstRef point_force) {
+  kinematics_pass(model, data, base, q, v, true);
+  compute_forces(model, data, q, v, point_force);
+  data.tau = tau + data.tau_passive;
+  aba_passes(model, data, base);
+  return data.ddq;
+}
+
+void configuration_rate(const Model& model, ConstRef q, ConstRef v, Eigen::Ref<Eigen::VectorXd> qdot) {
+  for (const Body& b : model.bodies()) {
+    switch (b.joint) {
+      case JointType::Prescribed: break;
+      case JointType::Pin: qdot[b.q_index] = v[b.v_index]; break;
+      case JointType::UJoint: qdot.segment<2>(b.q_index) = v.segment<2>(b.v_index); break;
+      case JointType::Free:
+        qdot.segment<3>(b.q_index) = v.segment<3>(b.v_index);
+        qdot.segment<4>(b.q_index + 3) = quaternion_rate(q.segment<4>(b.q_index + 3), v.segment<3>(b.v_index + 3));
+        break;
+    }
+  }
+}
+
+double kinetic_energy(const Model& model, const Data& data) {
+  double T = 0.0;
+  for (int i = 0; i < model.num_bodies(); ++i) {
+    const auto si = static_cast<size_t>(i);
+    T += 0.5 * data.v[si].dot(data.I[si] * data.v[si]);
+  }
+  return T;
+}
+
+double mechanical_energy(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v) {
+  kinematics_pass(model, data, base, q, v, true);
+  const Eigen::VectorXd::Index np = static_cast<Eigen::VectorXd::Index>(model.point_forces().size());
+  // Energy of the conservative elements: point forces play no part (not a hot path, may allocate).
+  compute_forces(model, data, q, v, Eigen::VectorXd::Zero(np));
+  return kinetic_energy(model, data) + data.potential_energy;
+}
+
+}  // namespace pysim::multibody

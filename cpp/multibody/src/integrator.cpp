@@ -1,0 +1,232 @@
+#include "pysim/multibody/integrator.hpp"
+
+#include <cvode/cvode.h>
+#include <nvector/nvector_serial.h>
+#include <sundials/sundials_context.h>
+#include <sunlinsol/sunlinsol_dense.h>
+#include <sunmatrix/sunmatrix_dense.h>
+#include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
+
+#include <cmath>
+#include <cstdlib>
+
+namespace pysim::multibody {
+namespace {
+
+std::string cvode_flag_text(int flag) {
+  const char* name = CVodeGetReturnFlagName(flag);
+  std::string s = name ? name : "unknown";
+  // CVodeGetReturnFlagName returns malloc'ed memory in SUNDIALS 6.
+  std::free(const_cast<char*>(name));
+  return s + " (" + std::to_string(flag) + ")";
+}
+
+}  // namespace
+
+struct Integrator::Access {
+  static int rhs(realtype t, N_Vector y, N_Vector ydot, void* self);
+  static void error_handler(int code, const char* module, const char* function, char* msg, void* self);
+};
+
+Integrator::Integrator(const Model& model, const IntegratorOptions& options)
+    : model_(model),
+      options_(options),
+      data_(model),
+      y_backup_(Eigen::VectorXd::Zero(model.nq() + model.nv() + 4)) {}
+
+std::unique_ptr<Integrator> Integrator::create(const Model& model, const IntegratorOptions& options,
+                                               std::string& error) {
+  if (!(options.rtol > 0.0 && options.rtol < 1.0 && std::isfinite(options.rtol))) {
+    error = "integrator option rtol = " + std::to_string(options.rtol) + ": expected 0 < rtol < 1";
+    return nullptr;
+  }
+  if (!(options.atol > 0.0 && std::isfinite(options.atol))) {
+    error = "integrator option atol = " + std::to_string(options.atol) + ": expected a positive number";
+    return nullptr;
+  }
+  if (options.max_steps <= 0) {
+    error = "integrator option max_steps = " + std::to_string(options.max_steps) + ": expected a positive count";
+    return nullptr;
+  }
+  std::unique_ptr<Integrator> self(new Integrator(model, options));
+  const sunindextype n = model.nq() + model.nv() + 4;
+  SUNContext ctx = nullptr;
+  if (SUNContext_Create(nullptr, &ctx) != 0 || !ctx) {
+    error = "SUNContext_Create failed";
+    return nullptr;
+  }
+  self->ctx_ = ctx;
+  N_Vector y = N_VNew_Serial(n, ctx);
+  if (!y) {
+    error = "N_VNew_Serial failed";
+    return nullptr;
+  }
+  self->y_ = y;
+  N_VConst(0.0, y);
+  Eigen::Map<Eigen::VectorXd> ym(N_VGetArrayPointer(y), n);
+  ym.head(model.nq()) = model.neutral();
+  ym[n - 1] = 1.0;  // base quaternion identity
+  void* mem = CVodeCreate(options.method == Method::Adams ? CV_ADAMS : CV_BDF, ctx);
+  if (!mem) {
+    error = "CVodeCreate failed";
+    return nullptr;
+  }
+  self->mem_ = mem;
+  auto check = [&](int flag, const char* what) {
+    if (flag >= 0) return true;
+    error = std::string(what) + " failed: " + cvode_flag_text(flag);
+    return false;
+  };
+  if (!check(CVodeSetErrHandlerFn(mem, &Access::error_handler, self.get()), "CVodeSetErrHandlerFn")) return nullptr;
+  if (!check(CVodeInit(mem, &Access::rhs, 0.0, y), "CVodeInit")) return nullptr;
+  if (!check(CVodeSetUserData(mem, self.get()), "CVodeSetUserData")) return nullptr;
+  if (!check(CVodeSStolerances(mem, options.rtol, options.atol), "CVodeSStolerances")) return nullptr;
+  if (!check(CVodeSetMaxNumSteps(mem, options.max_steps), "CVodeSetMaxNumSteps")) return nullptr;
+  if (options.method == Method::Adams) {
+    SUNNonlinearSolver nls = SUNNonlinSol_FixedPoint(y, 0, ctx);
+    if (!nls) {
+      error = "SUNNonlinSol_FixedPoint failed";
+      return nullptr;
+    }
+    self->nls_ = nls;
+    if (!check(CVodeSetNonlinearSolver(mem, nls), "CVodeSetNonlinearSolver")) return nullptr;
+  } else {
+    SUNMatrix A = SUNDenseMatrix(n, n, ctx);
+    if (!A) {
+      error = "SUNDenseMatrix failed";
+      return nullptr;
+    }
+    self->A_ = A;
+    SUNLinearSolver ls = SUNLinSol_Dense(y, A, ctx);
+    if (!ls) {
+      error = "SUNLinSol_Dense failed";
+      return nullptr;
+    }
+    self->ls_ = ls;
+    if (!check(CVodeSetLinearSolver(mem, ls, A), "CVodeSetLinearSolver")) return nullptr;
+  }
+  return self;
+}
+
+Integrator::~Integrator() {
+  if (mem_) CVodeFree(&mem_);
+  if (nls_) SUNNonlinSolFree(static_cast<SUNNonlinearSolver>(nls_));
+  if (ls_) SUNLinSolFree(static_cast<SUNLinearSolver>(ls_));
+  if (A_) SUNMatDestroy(static_cast<SUNMatrix>(A_));
+  if (y_) N_VDestroy(static_cast<N_Vector>(y_));
+  if (ctx_) {
+    SUNContext c = static_cast<SUNContext>(ctx_);
+    SUNContext_Free(&c);
+  }
+}
+
+Eigen::Map<const Eigen::VectorXd> Integrator::state() const {
+  N_Vector y = static_cast<N_Vector>(y_);
+  return {N_VGetArrayPointer(y), static_cast<Eigen::Index>(N_VGetLength(y))};
+}
+Eigen::Map<const Eigen::VectorXd> Integrator::q() const {
+  return {N_VGetArrayPointer(static_cast<N_Vector>(y_)), model_.nq()};
+}
+Eigen::Map<const Eigen::VectorXd> Integrator::v() const {
+  return {N_VGetArrayPointer(static_cast<N_Vector>(y_)) + model_.nq(), model_.nv()};
+}
+Vec4 Integrator::q_IF2BB() const {
+  return Eigen::Map<const Vec4>(N_VGetArrayPointer(static_cast<N_Vector>(y_)) + model_.nq() + model_.nv());
+}
+
+void Integrator::normalize_quaternions() {
+  double* y = N_VGetArrayPointer(static_cast<N_Vector>(y_));
+  for (const Body& b : model_.bodies())
+    if (b.joint == JointType::Free) {
+      Eigen::Map<Vec4> qq(y + b.q_index + 3);
+      qq /= qq.norm();
+    }
+  Eigen::Map<Vec4> qb(y + model_.nq() + model_.nv());
+  qb /= qb.norm();
+}
+
+void Integrator::set_state(double t, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Vec4& q_IF2BB) {
+  double* y = N_VGetArrayPointer(static_cast<N_Vector>(y_));
+  Eigen::Map<Eigen::VectorXd>(y, model_.nq()) = q;
+  Eigen::Map<Eigen::VectorXd>(y + model_.nq(), model_.nv()) = v;
+  Eigen::Map<Vec4>(y + model_.nq() + model_.nv()) = q_IF2BB;
+  normalize_quaternions();
+  t_ = t;
+  omega_end_.setZero();
+}
+
+void Integrator::set_state_vector(double t, const Eigen::VectorXd& yv, const Vec3& omega_BB_BB) {
+  N_Vector y = static_cast<N_Vector>(y_);
+  Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y), N_VGetLength(y)) = yv;
+  t_ = t;
+  omega_end_ = omega_BB_BB;
+}
+
+void Integrator::Access::error_handler(int code, const char* module, const char* function, char* msg, void* self) {
+  auto* me = static_cast<Integrator*>(self);
+  me->cvode_message_ = std::string(module ? module : "CVODE") + "::" + (function ? function : "?") + " (" +
+                       std::to_string(code) + "): " + (msg ? msg : "");
+}
+
+int Integrator::Access::rhs(realtype t, N_Vector yv, N_Vector ydotv, void* selfv) {
+  auto* me = static_cast<Integrator*>(selfv);
+  const Model& m = me->model_;
+  const double* y = N_VGetArrayPointer(yv);
+  double* yd = N_VGetArrayPointer(ydotv);
+  const int nq = m.nq(), nv = m.nv();
+  const Eigen::Map<const Eigen::VectorXd> q(y, nq), v(y + nq, nv);
+  const StepInputs& u = *me->inputs_;
+  BaseMotion base;
+  base.q_IF2BB = Eigen::Map<const Vec4>(y + nq + nv);
+  // Constant angular acceleration over the step (inputs piecewise constant).
+  base.omega_BB_BB = u.base.omega_BB_BB + u.base.domega_BB_BB * (t - me->t_step_);
+  base.domega_BB_BB = u.base.domega_BB_BB;
+  const Eigen::VectorXd& qdd = forward_dynamics(m, me->data_, base, q, v, u.tau, u.point_force);
+  if (!qdd.allFinite()) return 1;  // recoverable: CVODE retries with a smaller step, then fails cleanly
+  Eigen::Map<Eigen::VectorXd> qdot(yd, nq);
+  configuration_rate(m, q, v, qdot);
+  Eigen::Map<Eigen::VectorXd>(yd + nq, nv) = qdd;
+  Eigen::Map<Vec4>(yd + nq + nv) = quaternion_rate(base.q_IF2BB, base.omega_BB_BB);
+  return 0;
+}
+
+bool Integrator::advance(double t, double h, const StepInputs& u, std::string& error) {
+  if (!(h > 0.0) || !std::isfinite(h) || !std::isfinite(t)) {
+    error = "step: h = " + std::to_string(h) + " at t = " + std::to_string(t) + ": expected a positive finite step";
+    return false;
+  }
+  if (u.tau.size() != model_.nv() ||
+      u.point_force.size() != static_cast<Eigen::Index>(model_.point_forces().size())) {
+    error = "step: input sizes do not match the model";
+    return false;
+  }
+  N_Vector y = static_cast<N_Vector>(y_);
+  Eigen::Map<Eigen::VectorXd> ym(N_VGetArrayPointer(y), N_VGetLength(y));
+  y_backup_ = ym;
+  inputs_ = &u;
+  t_step_ = t;
+  cvode_message_.clear();
+  int flag = CVodeReInit(mem_, t, y);
+  if (flag == CV_SUCCESS) flag = CVodeSetStopTime(mem_, t + h);
+  double tret = t;
+  if (flag == CV_SUCCESS) flag = CVode(mem_, t + h, y, &tret, CV_NORMAL);
+  long nst = 0, nfe = 0;
+  CVodeGetNumSteps(mem_, &nst);
+  CVodeGetNumRhsEvals(mem_, &nfe);
+  last_steps_ = nst;
+  last_rhs_ = nfe;
+  inputs_ = nullptr;
+  if (flag < 0) {
+    error = "CVODE failed in the step from t = " + std::to_string(t) + " (h = " + std::to_string(h) +
+            ") at t = " + std::to_string(tret) + ": " + cvode_flag_text(flag);
+    if (!cvode_message_.empty()) error += ": " + cvode_message_;
+    ym = y_backup_;  // leave the state of t, not a partial step
+    return false;
+  }
+  normalize_quaternions();
+  t_ = t + h;
+  omega_end_ = u.base.omega_BB_BB + u.base.domega_BB_BB * h;
+  return true;
+}
+
+}  // namespace pysim::multibody
