@@ -140,10 +140,12 @@ def _read_netcdf(path: Path, dim: str) -> dict[str, np.ndarray]:
     import xarray as xr  # deferred: only netCDF users pay for the import
 
     try:
-        with xr.open_dataset(path, engine="h5netcdf") as ds:
+        # xarray picks the engine from the file's signature: scipy for netCDF-3,
+        # h5netcdf (which needs h5py) for netCDF-4.
+        with xr.open_dataset(path) as ds:
             ds.load()
-    except Exception as exc:  # h5py and xarray raise many types for a bad file
-        raise DataFileError(path, None, f"cannot be read as netCDF-4 ({type(exc).__name__}: {exc})") from None
+    except Exception as exc:  # the engines raise many types for a bad file
+        raise DataFileError(path, None, f"cannot be read as netCDF ({type(exc).__name__}: {exc})") from None
     columns: dict[str, np.ndarray] = {}
     for name in list(ds.coords) + list(ds.data_vars):
         var = ds[name]
@@ -159,12 +161,13 @@ def check_time(path: Path, t: np.ndarray, unit: str, lines: np.ndarray) -> None:
         raise DataFileError(path, None, f"needs at least 2 samples, found {t.size}")
     bad = np.flatnonzero(~np.isfinite(t))
     if bad.size:
-        raise DataFileError(path, where(bad[0]), f"time is {t[bad[0]]!r}, expected a finite number", unit=unit)
+        raise DataFileError(path, where(bad[0]), f"time is {float(t[bad[0]])}, expected a finite number", unit=unit)
     step = np.diff(t)
     bad = np.flatnonzero(step <= 0)
     if bad.size:
         k = bad[0] + 1
-        raise DataFileError(path, where(k), f"time {t[k]!r} s does not increase (previous sample {t[k - 1]!r} s)",
+        raise DataFileError(path, where(k), f"time {float(t[k])} s does not increase "
+                                            f"(previous sample {float(t[k - 1])} s)",
                             unit=unit)
 
 
@@ -174,7 +177,7 @@ def check_finite(path: Path, values: np.ndarray, names: Sequence[str], unit: str
     bad = np.argwhere(~np.isfinite(values))
     if bad.size:
         row, col = bad[0]
-        raise DataFileError(path, where(row), f"{names[col]} is {values[row, col]!r}, expected a finite number",
+        raise DataFileError(path, where(row), f"{names[col]} is {float(values[row, col])}, expected a finite number",
                             unit=unit)
 
 

@@ -312,7 +312,7 @@ def read_irradiance_file(path: str | os.PathLike, *, duration_s: float | None = 
     if bad.size:
         k = bad[0]
         raise DataFileError(path, int(lines[k]) if lines.size else int(k),
-                            f"irradiance is {irr[k]!r}, expected >= 0 W/m2 per W", unit=unit)
+                            f"irradiance is {float(irr[k])}, expected >= 0 W/m2 per W", unit=unit)
     t = t - t[0]
     span = float(t[-1])
     duration = span if duration_s is None else float(duration_s)
