@@ -383,14 +383,16 @@ class CoSimulation:
         seeds = _seeds(sc.seed)
         t = t0 + np.arange(n + 1) * h  # integer steps, never accumulated
 
-        # Environment, vectorised up front, linearly interpolated to the steps.
-        span = n * h + h
+        # Environment, vectorised up front, linearly interpolated to the steps. The records run past
+        # t_n by a margin so that the slowest case (1 Hz) brackets every step.
+        span = n * h + 2.0
         dist = env.disturbance(sc.disturbance.case, span, seeds["disturbance"], scale=sc.disturbance.scale)
-        q_k, w_k, dw_k = _interp_disturbance(dist, t)
-        scint = env.scintillation(sc.scintillation.case, span, seeds["scintillation"])
-        flux_k = np.interp(t, scint["time"].values, scint["flux"].values)
-        if not np.all(np.isfinite(flux_k)):
-            raise SimulationError(f"scintillation {sc.scintillation.case!r}: non-finite flux")
+        q_k, w_k, dw_k = env.interpolate_attitude(dist, t)
+        scn = sc.scintillation
+        scint = env.scintillation(scn.case, span, seeds["scintillation"], link=sc.link_budget(),
+                                  wind_speed_m_s=scn.wind_speed_m_s, zenith_deg=scn.zenith_deg,
+                                  distribution=scn.distribution, n_beams=scn.n_beams)
+        flux_k = env.interpolate_flux(scint, t)
 
         err_px = (np.random.default_rng(seeds["initial_error"]).normal(0.0, sc.initial_error.sigma_px, 2)
                   + np.asarray(sc.initial_error.offset_px))
@@ -526,23 +528,6 @@ class CoSimulation:
         summary["error"] = error
         summary["events"] = [{"t_s": tt, "name": name} for tt, name in ev]
         return Result(summary=summary, dataset=ds, error=error)
-
-
-def _interp_disturbance(dist, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Linear interpolation of the basebody attitude, rate and acceleration to the steps t.
-
-    Quaternions are interpolated component-wise (the motion between samples is small) after making
-    consecutive samples lie in the same hemisphere, then renormalised.
-    """
-    td = dist["time"].values
-    q = np.array(dist["q"].values, dtype=float)
-    flip = np.cumprod(np.where(np.einsum("ij,ij->i", q[1:], q[:-1]) < 0, -1.0, 1.0))
-    q[1:] *= flip[:, None]
-    qk = np.column_stack([np.interp(t, td, q[:, i]) for i in range(4)])
-    qk /= np.linalg.norm(qk, axis=1, keepdims=True)
-    wk = np.column_stack([np.interp(t, td, dist["w"].values[:, i]) for i in range(3)])
-    dwk = np.column_stack([np.interp(t, td, dist["dw"].values[:, i]) for i in range(3)])
-    return qk, wk, dwk
 
 
 def plant_matrices(scenario) -> tuple[np.ndarray, np.ndarray]:

@@ -10,7 +10,8 @@ A scenario file has a few top-level keys and one table per part of the simulatio
 
     [rates]           communication step and detector frame
     [disturbance]     basebody motion case and scale (pysim.environment.disturbance)
-    [scintillation]   uplink scintillation case and link budget (pysim.environment.scintillation)
+    [scintillation]   uplink scintillation case and turbulence (pysim.environment.scintillation)
+    [link]            beacon link budget (pysim.environment.LinkBudget)
     [plant]           TransceiverPlant.fmu parameters
     [detector]        PhotonCountingDetector.fmu parameters and the downlink flux
     [processing]      detector processing (pysim._core), when present
@@ -34,13 +35,15 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .environment import DISTURBANCE_CASES as _DIST, SCINTILLATION_CASES as _SCINT
+from .environment import LinkBudget as _LinkBudget
+from .environment.scintillation import HV57_WIND_M_S as _HV57_WIND
 from .results import Requirements, Result
 
 BUILTIN_DIR = Path(__file__).with_name("scenarios")
 
-DISTURBANCE_CASES = ("mro-orbit", "mro-orbit-highrate", "mro-cruise", "mlcd")
-SCINTILLATION_CASES = ("1beam-20urad", "8beam-20urad", "1beam-40urad", "8beam-40urad",
-                       "1beam-20urad-offset", "8beam-20urad-offset")
+DISTURBANCE_CASES = tuple(_DIST)
+SCINTILLATION_CASES = tuple(_SCINT)
 
 
 class ScenarioError(ValueError):
@@ -82,10 +85,42 @@ class DisturbanceConfig:
 
 @dataclass
 class ScintillationConfig:
-    """[scintillation] uplink irradiance case and its conversion to flux (paper 2.4)."""
+    """[scintillation] uplink irradiance case and turbulence options (paper 2.4)."""
 
     case: str = param("8beam-20urad", "pysim.environment.scintillation case or data file "
                       "(relative to the scenario file)")
+    wind_speed_m_s: float = param(_HV57_WIND, "transverse wind speed of the frozen-flow turbulence "
+                                  "(default the Hufnagel-Valley 5/7 rms wind)", "m/s", lo=0.0, lo_open=True,
+                                  hi=1e3)
+    zenith_deg: float = param(70.0, "zenith angle of the ground station (paper 2.4: 70 deg)", "deg",
+                              lo=0.0, hi=89.0)
+    distribution: str = param("gamma-gamma", "irradiance distribution of one beam",
+                              choices=("gamma-gamma", "lognormal"))
+    n_beams: int = param(1, "data files only: beams whose total power multiplies the file's "
+                         "per-watt irradiance", lo=1, hi=1000)
+
+
+_LB = _LinkBudget()
+
+
+@dataclass
+class LinkConfig:
+    """[link] beacon link budget: irradiance (W/m^2 per W) to photons/s at the detector
+    (pysim.environment.LinkBudget; sources in docs/environment.md)."""
+
+    wavelength_m: float = param(_LB.wavelength_m, "beacon wavelength", "m", lo=1e-7, hi=1e-4)
+    power_per_beam_w: float = param(_LB.power_per_beam_w, "transmitted power of each beam", "W",
+                                    lo=0.0, lo_open=True, hi=1e6)
+    range_m: float = param(_LB.range_m, "Earth-spacecraft range (paper 2.4: 2.4 AU)", "m",
+                           lo=1e3, hi=1e14)
+    rx_aperture_diameter_m: float = param(_LB.rx_aperture_diameter_m, "flight receive aperture", "m",
+                                          lo=0.0, lo_open=True, hi=100.0)
+    rx_optics_transmission: float = param(_LB.rx_optics_transmission, "receive optics throughput",
+                                          lo=0.0, lo_open=True, hi=1.0)
+    detector_efficiency: float = param(_LB.detector_efficiency, "photon-detection efficiency",
+                                       lo=0.0, lo_open=True, hi=1.0)
+    zenith_transmission: float = param(_LB.zenith_transmission, "clear-sky transmission at zenith",
+                                       lo=0.0, lo_open=True, hi=1.0)
 
 
 @dataclass
@@ -161,6 +196,7 @@ class Scenario:
     rates: Rates = field(default_factory=Rates)
     disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
     scintillation: ScintillationConfig = field(default_factory=ScintillationConfig)
+    link: LinkConfig = field(default_factory=LinkConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
     initial_error: InitialErrorConfig = field(default_factory=InitialErrorConfig)
@@ -172,6 +208,10 @@ class Scenario:
     def n_steps(self) -> int:
         """Number of communication steps, ``duration_s / h_s`` (checked to be an integer on load)."""
         return int(round(self.duration_s / self.rates.h_s))
+
+    def link_budget(self) -> _LinkBudget:
+        """The [link] table as :class:`pysim.environment.LinkBudget`."""
+        return _LinkBudget(**to_dict(self.link))
 
     def requirement_limits(self) -> Requirements:
         """The requirements as :class:`pysim.results.Requirements`."""
