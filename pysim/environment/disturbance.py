@@ -31,6 +31,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.polynomial import hermite_e
 from scipy import optimize, signal
+from scipy.integrate import trapezoid  # numpy.trapezoid needs numpy 2; pyproject allows 1.24
 
 from . import _rotation, _spectral
 from ._common import check_duration, resolve_case, sample_count
@@ -104,7 +105,7 @@ class Section:
 
 def _with_rms(name: str, zeros, poles, rms_rad: float) -> Section:
     unit = Section(name, tuple(complex(z) for z in zeros), tuple(complex(p) for p in poles), 1.0)
-    var = np.trapezoid(unit.psd(_F_GRID) * _F_GRID, np.log(_F_GRID))
+    var = trapezoid(unit.psd(_F_GRID) * _F_GRID, np.log(_F_GRID))
     return Section(name, unit.zeros, unit.poles, float(rms_rad / np.sqrt(var)))
 
 

@@ -3,6 +3,7 @@
 import numpy as np
 import pytest
 from scipy import signal
+from scipy.integrate import trapezoid
 
 from pysim.environment import (
     DISTURBANCE_CASES,
@@ -33,7 +34,7 @@ def predicted_residual_rms(case, h, order, fs):
     f = np.linspace(0, fs / 2, 400001)[1:]
     w = 2 * np.pi * f
     gain = w ** (order - 1) * (w - np.sin(w * h) / h)
-    return np.sqrt(np.trapezoid(disturbance_psd(case, f) * gain**2, f))
+    return np.sqrt(trapezoid(disturbance_psd(case, f) * gain**2, f))
 
 
 @pytest.mark.parametrize("case,duration", [("mro-orbit", 40000.0), ("mro-orbit-highrate", 1000.0),
@@ -153,9 +154,9 @@ def test_most_power_below_0_05_hz_and_amplitude_of_the_focal_plane(case):
     # (so that +-3 sigma spans 0.6-1.5 diameters).
     fm = np.logspace(-5, np.log10(fs / 2), 200001)
     s = disturbance_psd(case, fm)
-    total = np.trapezoid(s, fm)
+    total = trapezoid(s, fm)
     in_band = (fm >= 0.01) & (fm <= 0.03)
-    assert np.trapezoid(s[in_band], fm[in_band]) / total > 0.5
+    assert trapezoid(s[in_band], fm[in_band]) / total > 0.5
     assert 0.1 < np.sqrt(total) / FOCAL_PLANE_DIAMETER_RAD < 0.25
 
 

@@ -4,6 +4,7 @@ import math
 
 import numpy as np
 import pytest
+from scipy.integrate import trapezoid
 
 from pysim.environment import (
     SCINTILLATION_CASES,
@@ -25,13 +26,13 @@ def test_hv57_profile_and_rytov_integral():
     h = np.concatenate([np.linspace(0, 1000, 100001), np.linspace(1000, 60000, 600001)[1:]])
     cn2 = hufnagel_valley(h)
     k = 2 * np.pi / 0.5e-6
-    r0 = (0.423 * k**2 * np.trapezoid(cn2, h)) ** (-3 / 5)
-    theta0 = (2.91 * k**2 * np.trapezoid(cn2 * h ** (5 / 3), h)) ** (-3 / 5)
+    r0 = (0.423 * k**2 * trapezoid(cn2, h)) ** (-3 / 5)
+    theta0 = (2.91 * k**2 * trapezoid(cn2 * h ** (5 / 3), h)) ** (-3 / 5)
     assert r0 == pytest.approx(0.05, rel=0.03)
     assert theta0 == pytest.approx(7e-6, rel=0.05)
     # The module's quadrature against an independent trapezoid on a fine grid.
     k1 = 2 * np.pi / 1064e-9
-    ref = 2.25 * k1 ** (7 / 6) / math.cos(math.radians(70)) ** (11 / 6) * np.trapezoid(cn2 * h ** (5 / 6), h)
+    ref = 2.25 * k1 ** (7 / 6) / math.cos(math.radians(70)) ** (11 / 6) * trapezoid(cn2 * h ** (5 / 6), h)
     assert rytov_variance(1064e-9, 70.0) == pytest.approx(ref, rel=1e-4)
 
 
