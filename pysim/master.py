@@ -21,7 +21,6 @@ import math
 import shutil
 import time as _time
 import weakref
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, Callable, Sequence
 
@@ -263,28 +262,6 @@ class Group:
 # The co-simulation
 # --------------------------------------------------------------------------------------------------
 
-@dataclass
-class Frame:
-    """A completed detector integration as the flight software sees it.
-
-    Attributes
-    ----------
-    number : int
-        1-based count of completed integrations (the detector's ``frame`` output).
-    U, V, S : ndarray (1024,)
-        Counters of the readable pixels in ICD order.
-    window_x0, window_y0 : ndarray (64,) int32
-        The layout the frame was read with.
-    """
-
-    number: int
-    U: np.ndarray
-    V: np.ndarray
-    S: np.ndarray
-    window_x0: np.ndarray
-    window_y0: np.ndarray
-
-
 def _seeds(master_seed: int) -> dict[str, int]:
     """Independent 31-bit seeds for every random stream, derived from the scenario's one seed."""
     names = ("disturbance", "scintillation", "plant", "detector", "initial_error")
@@ -375,6 +352,7 @@ class CoSimulation:
             An FMU failed; ``.result`` holds the partial time series.
         """
         from . import environment as env
+        from .control import Frame
 
         h = sc.rates.h_s
         spf = sc.rates.steps_per_frame
@@ -449,7 +427,8 @@ class CoSimulation:
             last_frame = int(d_frame.get()[0])
 
             frame_due = -1
-            pending: Frame | None = None
+            pending = None
+            pending_number = 0
             n_events = 0
             progress_every = max(1, n // 200)
             for k in range(n):
@@ -465,7 +444,7 @@ class CoSimulation:
                 rec.uplink_valid[k] = cmd.uplink_valid
                 rec.downlink_on[k] = cmd.downlink_on
                 if fr is not None:
-                    rec.frame[k] = fr.number
+                    rec.frame[k] = pending_number
                 elif k:
                     rec.frame[k] = rec.frame[k - 1]
                 rec.uplink_true[k] = pout[10:12]
@@ -496,8 +475,9 @@ class CoSimulation:
                 now = int(d_frame.get()[0])
                 if now != last_frame:
                     d_counts.get()
-                    pending = Frame(now, counts[:1024].copy(), counts[1024:2048].copy(), counts[2048:].copy(),
+                    pending = Frame(counts[:1024].copy(), counts[1024:2048].copy(), counts[2048:].copy(),
                                     dwin[:64].copy(), dwin[64:].copy())
+                    pending_number = now
                     frame_due = k + 2
                     last_frame = now
                 if progress is not None and k % progress_every == 0:

@@ -98,7 +98,7 @@ class Recorder:
                 "downlink_ref": var(xy, self.downlink_ref, "px", "downlink loop reference"),
                 "downlink_inertial": var(("time", "angle"), self.downlink_inertial, "rad",
                                          "inertial direction of the downlink beam (eq. 19)"),
-                "uplink_valid": var(("time",), self.uplink_valid, "1", "uplink valid flag after the 3-sample AND"),
+                "uplink_valid": var(("time",), self.uplink_valid, "1", "uplink valid flag of the latest frame (eq. 30 / 32, before the commander's AND)"),
                 "uplink_flux": var(("time",), self.uplink_flux, "photons/s", "uplink signal flux at the array"),
                 "basebody_angle": var(("time", "component"), self.basebody_angle, "rad",
                                       "small-angle basebody attitude 2 vec(q_IF2BB)"),

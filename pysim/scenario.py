@@ -15,7 +15,7 @@ A scenario file has a few top-level keys and one table per part of the simulatio
     [plant]           TransceiverPlant.fmu parameters
     [detector]        PhotonCountingDetector.fmu parameters and the downlink flux
     [processing]      detector processing (pysim._core), when present
-    [control]         the flight software's ControlConfig (pysim.control)
+    [control.*]       the flight software's ControlConfig (pysim.control, docs/control.md)
     [initial_error]   pointing error of the star-tracker placement
     [analysis]        settling time and PSD settings of the summary
     [requirements]    the pointing requirements
@@ -35,6 +35,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .control import ControlConfig, config_from_dict as _control_from_dict, validate as _control_validate
 from .environment import DISTURBANCE_CASES as _DIST, SCINTILLATION_CASES as _SCINT
 from .environment import LinkBudget as _LinkBudget
 from .environment.scintillation import HV57_WIND_M_S as _HV57_WIND
@@ -202,6 +203,8 @@ class Scenario:
     initial_error: InitialErrorConfig = field(default_factory=InitialErrorConfig)
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
     requirements: RequirementsConfig = field(default_factory=RequirementsConfig)
+    control: ControlConfig = field(default_factory=ControlConfig,
+                                   metadata=dict(builder=lambda table, where: _control_from_dict(table, where)))
     source: str = field(default="<defaults>", metadata=dict(internal=True))  # file it came from
 
     @property
@@ -314,8 +317,20 @@ def _build(cls: type, table: dict, where: str) -> Any:
     unknown = [k for k in table if k not in fields]
     if unknown:
         raise ScenarioError(f"{prefix}{unknown[0]}: unknown key (expected one of {', '.join(fields)})")
-    kwargs = {name: _convert(table[name], hints[name], dict(f.metadata), f"{prefix}{name}")
-              for name, f in fields.items() if name in table}
+    kwargs = {}
+    for name, f in fields.items():
+        if name not in table:
+            continue
+        builder = f.metadata.get("builder")
+        if builder is None:
+            kwargs[name] = _convert(table[name], hints[name], dict(f.metadata), f"{prefix}{name}")
+            continue
+        # A table owned by another package (the flight software's ControlConfig): its own checks,
+        # whose messages already name the key path.
+        try:
+            kwargs[name] = builder(table[name], f"{prefix}{name}")
+        except ValueError as e:
+            raise ScenarioError(str(e)) from None
     return cls(**kwargs)
 
 
@@ -348,6 +363,10 @@ def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
 def _check_consistency(sc: Scenario, base: Path) -> None:
     """Checks that involve more than one key, or the file system."""
     h = sc.rates.h_s
+    try:  # the controllers' frequencies against the rates they run at
+        _control_validate(sc.control, h=h, steps_per_frame=sc.rates.steps_per_frame, prefix="control")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
     steps = sc.duration_s / h
     if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
         raise ScenarioError(f"duration_s = {sc.duration_s!r}: expected a whole number of steps of "

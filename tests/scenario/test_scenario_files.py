@@ -68,6 +68,12 @@ BAD = [
     ('stop_at_mode3 = 1', "stop_at_mode3", "true or false"),
     ('rates = 3', "rates", "a table"),
     ('seed = -4', "seed", "seed = -4"),
+    # the flight software's table, checked by pysim.control with the key path
+    ('[control.uplink]\ncrossover_hz = -3.0', "control.uplink.crossover_hz", "expected"),
+    ('[control.spiral]\nbogus = 1', "control.spiral.bogus", "unknown key"),
+    ('[control.commander]\nuplink_target_px = [40.0]', "control.commander.uplink_target_px", "2 values"),
+    # ... and against the rates: a 20 Hz lead pole cannot run at a 100 Hz frame rate
+    ('[control.uplink]\ncrossover_hz = 20.0', "control.uplink.crossover_hz", "Nyquist"),
 ]
 
 
