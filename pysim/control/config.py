@@ -35,8 +35,9 @@ K_OS = 1.0 / 8e-6  # [px/rad] optical sensitivity, paper eq. 8
 def _f(default, unit: str, lo=None, hi=None, doc: str = "", n: int | None = None, kind: str = "float",
        lo_open: bool = False, hi_open: bool = False):
     """Field with unit, range and doc in its metadata.  ``n``: tuple length (None for a scalar)."""
+    # "length" duplicates "n" under the name pysim.scenario's TOML converter reads.
     meta = {"unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc,
-            "n": n, "kind": kind}
+            "n": n, "length": n, "kind": kind}
     return field(default=default, metadata=meta)
 
 
@@ -45,34 +46,41 @@ class PlantModelConfig:
     """Design model of the plant: the numbers the controllers are designed on (joint space).
 
     Axis order of the triples: (x, y, z) in OGF/PF at the reference configuration; rotations about x
-    are pitch, about y roll (the boresight is +y of PF), about z yaw (paper section 3.3).
+    are pitch, about y roll (the boresight is +y of PF), about z yaw (paper section 3.3).  Defaults
+    follow the plant library's built-in description (cpp/transceiver/data/transceiver.sys, "sys");
+    :func:`pysim.control.plant_model_from_core` derives them from ``pysim._core`` instead.
     """
 
     optical_gain: float = _f(K_OS, "px/rad", 0.0, None, "K_OS, focal-plane pixels per radian (paper eq. 8)",
                              lo_open=True)
-    platform_inertia: tuple = _f((0.106, 0.1, 0.083), "kg m^2", 0.0, None,
-                                 "platform inertia about x, y, z: J_xx, J_zz from paper sec. 3.3; J_yy assumption",
-                                 n=3, lo_open=True)
-    umbilical_rot_stiffness: tuple = _f((0.0003098, 0.0003, 0.0003117), "N m/rad", 0.0, None,
-                                        "umbilical rotational stiffness about x, y, z: paper sec. 3.3 for x, z; "
-                                        "y assumption", n=3)
-    platform_mass: float = _f(10.0, "kg", 0.0, None, "platform mass (assumption)", lo_open=True)
-    umbilical_trans_stiffness: tuple = _f((1.0, 1.0, 1.0), "N/m", 0.0, None,
-                                          "umbilical translational stiffness along x, y, z (assumption)", n=3)
-    gimbal_inertia: tuple = _f((2.0, 2.0), "kg m^2", 0.0, None,
-                               "inertia seen by the inner and outer gimbal joints (assumption)", n=2, lo_open=True)
-    fsm_inertia: tuple = _f((1.0e-4, 1.0e-4), "kg m^2", 0.0, None,
-                            "FSM inertia about its two u-joint axes (assumption: small PZT mirror)", n=2,
-                            lo_open=True)
-    fsm_stiffness: tuple = _f((1.42, 1.42), "N m/rad", 0.0, None,
-                              "FSM u-joint stiffness (assumption: 1e-4 kg m^2 at 19 Hz, stiffer than the "
-                              "paper's 10 Hz, sec. 3.3)", n=2, lo_open=True)
-    fsm_damping: tuple = _f((2.4e-4, 2.4e-4), "N m s/rad", 0.0, None,
-                            "FSM u-joint damping (assumption: damping ratio 0.01)", n=2)
-    fsm_px_per_rad: tuple = _f((2 * K_OS, 0.0, 0.0, 2 * K_OS), "px/rad", None, None,
-                               "downlink focal-plane motion (x, y) per FSM angle (1, 2), row-major 2x2; "
-                               "2 K_OS from the 22.5 deg incidence (paper sec. 2.2); signs and axes "
-                               "assumption until taken from the plant's optics", n=4)
+    platform_inertia: tuple[float, ...] = _f((0.106, 0.060, 0.083), "kg m^2", 0.0, None,
+                                             "platform inertia about x, y, z: J_xx, J_zz paper sec. 3.3; J_yy "
+                                             "sys (assumption)", n=3, lo_open=True)
+    umbilical_rot_stiffness: tuple[float, ...] = _f((0.0003098, 0.00031, 0.0003117), "N m/rad", 0.0, None,
+                                                    "umbilical rotational stiffness about x, y, z: paper sec. "
+                                                    "3.3 for x, z; y sys (assumption)", n=3)
+    platform_mass: float = _f(6.0, "kg", 0.0, None, "platform mass (sys, assumption)", lo_open=True)
+    umbilical_trans_stiffness: tuple[float, ...] = _f((0.6, 0.6, 0.6), "N/m", 0.0, None,
+                                                      "umbilical translational stiffness along x, y, z (sys, "
+                                                      "assumption: 0.05 Hz modes)", n=3)
+    gimbal_inertia: tuple[float, ...] = _f((0.234, 0.084), "kg m^2", 0.0, None,
+                                           "inertia outboard of the inner (azimuth) and outer (elevation) gimbal "
+                                           "joints without the platform, which the soft isolator decouples at "
+                                           "the 3 Hz crossover (sys mass properties)", n=2, lo_open=True)
+    fsm_inertia: tuple[float, ...] = _f((8.0e-7, 8.0e-7), "kg m^2", 0.0, None,
+                                        "FSM inertia about its two u-joint pins (sys: 25 mm, 20 g mirror)", n=2,
+                                        lo_open=True)
+    fsm_stiffness: tuple[float, ...] = _f((0.0126331, 0.0126331), "N m/rad", 0.0, None,
+                                          "FSM u-joint spring (sys: 20 Hz, stiffer than the paper's 10 Hz, "
+                                          "sec. 3.3)", n=2, lo_open=True)
+    fsm_damping: tuple[float, ...] = _f((1.00531e-5, 1.00531e-5), "N m s/rad", 0.0, None,
+                                        "FSM u-joint damping (sys: 5 % of critical)", n=2)
+    fsm_px_per_rad: tuple[float, ...] = _f((2 * K_OS, 0.0, 0.0, -2 * math.cos(math.radians(22.5)) * K_OS),
+                                           "px/rad", None, None,
+                                           "downlink focal-plane motion (x, y) per FSM angle (1, 2), row-major "
+                                           "2x2: pin 1 normal to the plane of incidence turns the beam by twice "
+                                           "the angle (paper sec. 2.2), pin 2 in the plane by 2 cos(22.5 deg); "
+                                           "signs from eq. 18 with the sys optics", n=4)
 
 
 @dataclass
@@ -82,10 +90,10 @@ class LocalLoopConfig:
     position_bandwidth_hz: float = _f(30e-6, "Hz", 0.0, 1.0,
                                       "crossover of each position loop on the damped free platform "
                                       "(paper: 30 uHz)", lo_open=True)
-    damping_translation: tuple = _f((10.0, 10.0, 10.0), "N s/m", 0.0, None,
-                                    "electronic damping gain along x, y, z (design: c/m like the paper's "
-                                    "rotational c/J, about 1/s)", n=3)
-    damping_rotation: tuple = _f((0.1, 0.1, 0.1), "N m s/rad", 0.0, None,
+    damping_translation: tuple[float, ...] = _f((6.0, 6.0, 6.0), "N s/m", 0.0, None,
+                                                "electronic damping gain along x, y, z (design: c/m = 1/s like "
+                                                "the paper's rotational c/J)", n=3)
+    damping_rotation: tuple[float, ...] = _f((0.1, 0.1, 0.1), "N m s/rad", 0.0, None,
                                  "electronic damping gain about x, y, z (paper: c = 0.1 for pitch and yaw; "
                                  "roll the same, assumption)", n=3)
     damping_pole_hz: float = _f(10.0, "Hz", 0.0, None, "pole of the damping differentiator (paper: 10 Hz)",
@@ -99,7 +107,7 @@ class GimbalLoopConfig:
     crossover_hz: float = _f(3.0, "Hz", 0.0, None, "open-loop crossover (paper: 3 Hz)", lo_open=True)
     phase_margin_deg: float = _f(55.0, "deg", 30.0, 80.0, "design phase margin at crossover (design)")
     integral_ratio: float = _f(0.1, "-", 0.0, 0.5, "integral corner as a fraction of the crossover (design)")
-    reference: tuple = _f((0.0, 0.0), "rad", -math.pi, math.pi, "inner and outer gimbal angle held", n=2)
+    reference: tuple[float, ...] = _f((0.0, 0.0), "rad", -math.pi, math.pi, "inner and outer gimbal angle held", n=2)
 
 
 @dataclass
@@ -174,14 +182,14 @@ class CommanderConfig:
     and_samples: int = _f(3, "frames", 1, 100,
                           "consecutive valid frames needed to accept a detection (paper sec. 3.1: 3)",
                           kind="int")
-    uplink_target_px: tuple = _f((40.0, 40.0), "px", 4.0, 124.0,
+    uplink_target_px: tuple[float, ...] = _f((40.0, 40.0), "px", 4.0, 124.0,
                                  "uplink target (x, y); a pixel corner, where the centroid is most "
                                  "sensitive (paper sec. 3.4; design)", n=2)
-    point_ahead_px: tuple = _f((30.0, 20.0), "px", -60.0, 60.0,
+    point_ahead_px: tuple[float, ...] = _f((30.0, 20.0), "px", -60.0, 60.0,
                                "point-ahead offset of the downlink target (x, y) (assumption; the paper "
                                "assumes it is computed elsewhere)", n=2)
-    boresight_px: tuple = _f((64.0, 64.0), "px", 0.0, 128.0, "uplink spot on boresight (paper eq. 7)", n=2)
-    fold_offset_px: tuple = _f((26.0, 26.0), "px", -64.0, 64.0, "fold-mirror offset of the downlink spot "
+    boresight_px: tuple[float, ...] = _f((64.0, 64.0), "px", 0.0, 128.0, "uplink spot on boresight (paper eq. 7)", n=2)
+    fold_offset_px: tuple[float, ...] = _f((26.0, 26.0), "px", -64.0, 64.0, "fold-mirror offset of the downlink spot "
                                "(paper eq. 18)", n=2)
     arrival_tol_px: float = _f(0.05, "px", 0.0, 10.0,
                                "mode 2 ends when the profiled reference is this close to the target",
