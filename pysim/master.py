@@ -328,11 +328,9 @@ class CoSimulation:
         self.detector.close()
 
     # -- pieces a benchmark or test may replace ----------------------------------------------------
-    def make_processing(self, scenario):
+    def make_processing(self, scenario) -> "ProcessingAdapter":
         """The detector processing object handed to the flight software."""
-        from .control import make_processing  # noqa: WPS433 (lazy: pysim.control is optional at import)
-
-        return make_processing(scenario)
+        return ProcessingAdapter(scenario.processing)
 
     def make_flight_software(self, scenario, processing):
         """The flight software (pysim.control.FlightSoftware) for ``scenario``."""
@@ -508,6 +506,69 @@ class CoSimulation:
         summary["error"] = error
         summary["events"] = [{"t_s": tt, "name": name} for tt, name in ev]
         return Result(summary=summary, dataset=ds, error=error)
+
+
+_ENUMS = {
+    "statistic": ("Statistic", {"square-law": "SquareLaw", "background-robust": "BackgroundRobust"}),
+    "threshold": ("ThresholdMethod", {"gaussian": "Gaussian", "chi-square": "ChiSquare",
+                                      "exact-poisson": "ExactPoisson"}),
+    "mode2_weighting": ("Mode2Weighting", {"z": "Z", "equal": "Equal"}),
+    "background_mode": ("BackgroundMode", {"global": "Global", "local": "Local"}),
+}
+
+
+def processing_config(cfg):
+    """``pysim._core.processing.Config`` from the scenario's [processing] table.
+
+    ``and_samples`` is 1: the 3-sample AND of section 3.1 is applied by the mode commander.
+    """
+    from . import _core
+
+    P = _core.processing
+    c = P.Config()
+    for name, value in vars(cfg).items():
+        if name in _ENUMS:
+            enum, names = _ENUMS[name]
+            value = getattr(getattr(P, enum), names[value])
+        setattr(c, name, value)
+    c.and_samples = 1
+    problem = c.check()
+    if problem:
+        raise ValueError(f"[processing]: {problem}")
+    return c
+
+
+class ProcessingAdapter:
+    """The C++ processing (``pysim._core.processing.Processor``) behind the flight software's interface
+    (``layout`` and ``process``, see :mod:`pysim.control.processing`).
+
+    Parameters
+    ----------
+    cfg : pysim.scenario.ProcessingConfig
+        The scenario's [processing] table.
+    """
+
+    def __init__(self, cfg):
+        from . import _core
+
+        self.processor = _core.processing.Processor(processing_config(cfg))
+        from .control import ProcessingResult
+
+        self._result = ProcessingResult
+
+    def reset(self) -> None:
+        """Forget the background estimate and the trigger state (start of a run)."""
+        self.processor.reset()
+
+    def layout(self, mode, uplink_ref, downlink_ref):
+        """(x0, y0) of the 64 windows for ``mode`` around the (rounded) references."""
+        return self.processor.layout(int(mode), uplink_ref, downlink_ref)
+
+    def process(self, U, V, S, x0, y0, mode):
+        """One frame: the flight software's result (valid flag before the commander's AND, centroids)."""
+        d = self.processor.process(U, V, S, x0, y0, int(mode))
+        return self._result(bool(d["uplink_valid"]), d["uplink_centroid"], bool(d["downlink_valid"]),
+                            d["downlink_centroid"])
 
 
 def plant_matrices(scenario) -> tuple[np.ndarray, np.ndarray]:

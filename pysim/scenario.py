@@ -14,7 +14,7 @@ A scenario file has a few top-level keys and one table per part of the simulatio
     [link]            beacon link budget (pysim.environment.LinkBudget)
     [plant]           TransceiverPlant.fmu parameters
     [detector]        PhotonCountingDetector.fmu parameters and the downlink flux
-    [processing]      detector processing (pysim._core), when present
+    [processing]      detector processing (pysim._core.processing)
     [control.*]       the flight software's ControlConfig (pysim.control, docs/control.md)
     [initial_error]   pointing error of the star-tracker placement
     [analysis]        settling time and PSD settings of the summary
@@ -157,6 +157,44 @@ class DetectorConfig:
 
 
 @dataclass
+class ProcessingConfig:
+    """[processing] the detector processing (pysim._core.processing.Config, docs/processing.md).
+
+    The multi-frame AND of section 3.1 is the mode commander's (``control.commander.and_samples``):
+    the processing itself runs with ``and_samples = 1`` so that the AND is applied once.
+    """
+
+    statistic: str = param("square-law", "per-pixel statistic W: U^2 + V^2 or U^2 + V^2 - 2 S (sec. 2.5)",
+                           choices=("square-law", "background-robust"))
+    threshold: str = param("chi-square", "eq. 22 threshold: the paper's Gaussian approximation, the "
+                           "chi-square it approximates, or the exact Poisson distribution",
+                           choices=("gaussian", "chi-square", "exact-poisson"))
+    pfa: float = param(1e-4, "design false-alarm probability per window and frame", lo=0.0, lo_open=True,
+                       hi=0.5)
+    min_threshold: float = param(1.0, "floor of the threshold gamma", "counts^2", lo=0.0, hi=1e12)
+    schmitt: bool = param(False, "Schmitt trigger on the detection statistic (sec. 3.1 option)")
+    schmitt_release_pfa: float = param(0.5, "the Schmitt trigger releases below the threshold of this PFA",
+                                       lo=0.0, lo_open=True, hi=1.0)
+    mode2_size: int = param(3, "odd n: mode 2 uses an n x n array of windows (sec. 3.4: 3)", lo=1, hi=7)
+    mode2_weighting: str = param("z", "eq. 33 weights: Z(k) (pooled centroid) or equal",
+                                 choices=("z", "equal"))
+    track_window: int = param(4, "mode 3 uplink window side, 4 or 2 (sec. 5 future work)", "px",
+                              choices=(2, 4))
+    mode3_background_windows: int = param(0, "spare mode 1 windows read in mode 3 for the background",
+                                          lo=0, hi=62)
+    background_mode: str = param("global", "background estimate for the thresholds: one global, or "
+                                 "per window", choices=("global", "local"))
+    background_init: float = param(-1.0, "initial background estimate; < 0: from the first frame",
+                                   "counts/pixel/frame", lo=-1.0, hi=1e12)
+    background_gain: float = param(1.0, "per-frame smoothing gain of the background estimate",
+                                   lo=0.0, lo_open=True, hi=1.0)
+    downlink_subtract_background: bool = param(False, "subtract the background from S in the downlink "
+                                               "centroid (paper: plain S)")
+    downlink_detect_sigma: float = param(5.0, "downlink valid when its window's excess S exceeds this many "
+                                         "Poisson sigmas of the background", lo=0.0, hi=1e3)
+
+
+@dataclass
 class InitialErrorConfig:
     """[initial_error] uplink pointing error left by the star-tracker placement (paper 3.4)."""
 
@@ -200,6 +238,7 @@ class Scenario:
     link: LinkConfig = field(default_factory=LinkConfig)
     plant: PlantConfig = field(default_factory=PlantConfig)
     detector: DetectorConfig = field(default_factory=DetectorConfig)
+    processing: ProcessingConfig = field(default_factory=ProcessingConfig)
     initial_error: InitialErrorConfig = field(default_factory=InitialErrorConfig)
     analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
     requirements: RequirementsConfig = field(default_factory=RequirementsConfig)
@@ -258,6 +297,8 @@ def _convert(value: Any, tp: Any, meta: dict, where: str) -> Any:
     if tp is int:
         if isinstance(value, bool) or not isinstance(value, int):
             fail("an integer" + _range_text(meta))
+        if meta.get("choices") and value not in meta["choices"]:
+            fail("one of " + ", ".join(repr(c) for c in meta["choices"]))
         _check_range(value, meta, fail)
         return value
     if tp is float:
