@@ -63,7 +63,7 @@ class PlantModelConfig:
     umbilical_trans_stiffness: tuple[float, ...] = _f((0.6, 0.6, 0.6), "N/m", 0.0, None,
                                                       "umbilical translational stiffness along x, y, z (sys, "
                                                       "assumption: 0.05 Hz modes)", n=3)
-    gimbal_inertia: tuple[float, ...] = _f((0.234, 0.084), "kg m^2", 0.0, None,
+    gimbal_inertia: tuple[float, ...] = _f((0.2336, 0.0836), "kg m^2", 0.0, None,
                                            "inertia outboard of the inner (azimuth) and outer (elevation) gimbal "
                                            "joints without the platform, which the soft isolator decouples at "
                                            "the 3 Hz crossover (sys mass properties)", n=2, lo_open=True)
