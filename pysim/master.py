@@ -575,5 +575,5 @@ def plant_matrices(scenario) -> tuple[np.ndarray, np.ndarray]:
     """K_pose (eq. 4) and K_vcf (eq. 5) of the plant description, from pysim._core."""
     from . import _core
 
-    plant = _core.transceiver.Plant.create(_core.transceiver.PlantParams())
+    plant = _core.transceiver.Plant(_core.transceiver.PlantParams())  # the built-in description, as the FMU
     return np.asarray(plant.K_pose()), np.asarray(plant.K_vcf())

@@ -566,3 +566,36 @@ def run(scenario: str | Path | Scenario, seed: int | None = None, duration: floa
         sc = with_overrides(sc, seed, duration)
     with CoSimulation() as sim:
         return sim.run(sc, progress=progress)
+
+
+def keys_markdown() -> str:
+    """Markdown table of every scenario key outside [control.*]: unit, accepted values, default, meaning.
+
+    docs/master.md carries this table (the [control.*] keys are in docs/control.md).
+    """
+    rows = ["| key | unit | accepted | default | meaning |", "|---|---|---|---|---|"]
+
+    def walk(obj, prefix=""):
+        for f in dataclasses.fields(obj):
+            if f.metadata.get("internal") or f.name == "control":
+                continue
+            v = getattr(obj, f.name)
+            if dataclasses.is_dataclass(v):
+                walk(v, f"{prefix}{f.name}.")
+                continue
+            m = f.metadata
+            if m.get("choices"):
+                accepted = ", ".join(_toml_value(c) for c in m["choices"])
+            elif isinstance(v, bool):
+                accepted = "true, false"
+            elif isinstance(v, str):
+                accepted = "string"
+            else:
+                accepted = _range_text(m).replace(" in ", "", 1) or "-"
+                if m.get("length"):
+                    accepted = f"{m['length']} values, each {accepted}"
+            rows.append(f"| `{prefix}{f.name}` | {m.get('unit', '-')} | {accepted} | `{_toml_value(v)}` | "
+                        f"{m.get('doc', '')} |")
+
+    walk(Scenario())
+    return "\n".join(rows)

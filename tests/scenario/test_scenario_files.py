@@ -136,3 +136,10 @@ def test_every_key_is_documented():
                 yield prefix + f.name, f.metadata
     missing = [k for k, meta in walk(S.Scenario) if not meta.get("doc")]
     assert not missing
+
+
+def test_docs_list_every_key():
+    from pathlib import Path
+
+    docs = Path(__file__).resolve().parents[2] / "docs" / "master.md"
+    assert S.keys_markdown() in docs.read_text(), "docs/master.md: regenerate the key table (keys_markdown())"
