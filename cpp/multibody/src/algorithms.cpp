@@ -45,6 +45,13 @@ void with_nv(int nv, F&& f) {
   }
 }
 
+// As with_nv for the 1- and 2-DOF joints only (pin, u-joint).
+template <class F>
+void with_nv_small(int nv, F&& f) {
+  if (nv == 1) f(std::integral_constant<int, 1>{});
+  if (nv == 2) f(std::integral_constant<int, 2>{});
+}
+
 Vec4 unit_quaternion(const Eigen::Ref<const Eigen::VectorXd>& q, int index) {
   Vec4 x = q.segment<4>(index);
   return x / x.norm();
@@ -141,7 +148,47 @@ void kinematics_pass(const Model& model, Data& data, const BaseMotion& base, Con
   }
 }
 
+// X^T I X for a spatial inertia I (6x6, symmetric) and X = ^i X_p given by (E, r): the inertia expressed in the
+// parent's coordinates (RBDA eq. 2.66 generalised to articulated inertias), by 3x3 blocks instead of two 6x6
+// products. With I = [A B; B^T C] and A' = E^T A E etc.: X^T I X = [A' - B' rx + rx (B'^T - C' rx), B' + rx C';
+// B'^T - C' rx, C'], rx = skew(r).
+void add_transformed_inertia(const Transform& X, const Mat6& I, Mat6& out) {
+  const Mat3 Et = X.E.transpose();
+  const Mat3 A = Et * I.topLeftCorner<3, 3>() * X.E;
+  const Mat3 B = Et * I.topRightCorner<3, 3>() * X.E;
+  const Mat3 C = Et * I.bottomRightCorner<3, 3>() * X.E;
+  const Mat3 rx = skew(X.r);
+  const Mat3 Bt_minus_Crx = B.transpose() - C * rx;
+  const Mat3 top_left = A - B * rx + rx * Bt_minus_Crx;
+  const Mat3 top_right = B + rx * C;
+  out.topLeftCorner<3, 3>() += 0.5 * (top_left + top_left.transpose());  // symmetric by construction
+  out.topRightCorner<3, 3>() += top_right;
+  out.bottomLeftCorner<3, 3>() += top_right.transpose();
+  out.bottomRightCorner<3, 3>() += C;
+}
+
+// Free joint (6 DOF, S square and invertible; jcalc's S = [0 1; R^T skew(b)] for v = [dp/dt, omega]):
+// S^{-1} m = [R (m_lin - b x m_ang); m_ang] and S^{-T} f = [f_ang + b x (R^T f_lin'), ...] (see below).
+Vec6 free_S_inverse(const Mat6& S, const Vec3& b, const Vec6& m) {
+  const Mat3 Rt = S.block<3, 3>(3, 0);  // R^T
+  Vec6 out;
+  out.head<3>() = Rt.transpose() * (m.tail<3>() - b.cross(m.head<3>()));
+  out.tail<3>() = m.head<3>();
+  return out;
+}
+// Solves S^T x = tau for the spatial force x: S^T x = [R x_lin; x_ang - b x x_lin].
+Vec6 free_S_inverse_transpose(const Mat6& S, const Vec3& b, const Vec6& tau) {
+  const Mat3 Rt = S.block<3, 3>(3, 0);
+  Vec6 x;
+  x.tail<3>() = Rt * tau.head<3>();
+  x.head<3>() = tau.tail<3>() + b.cross(x.tail<3>());
+  return x;
+}
+
 // ABA passes 2 and 3 (RBDA Table 7.1) on the kinematics in data, joint forces data.tau, forces data.f_ext.
+// A free joint passes no inertia to its parent (its I^a = IA - U D^-1 U^T vanishes for a square S) and the bias
+// force p^a = S^-T tau; its acceleration follows from a_i = IA^-1 (S^-T tau - p^A) (RBDA section 7.3, a 6-DOF
+// joint as a floating base), which avoids the 6x6 D^-1.
 void aba_passes(const Model& model, Data& data, const BaseMotion& base) {
   const int n = model.num_bodies();
   for (int i = 0; i < n; ++i) {
@@ -152,22 +199,35 @@ void aba_passes(const Model& model, Data& data, const BaseMotion& base) {
   for (int i = n - 1; i >= 1; --i) {
     const Body& b = model.body(i);
     const auto si = static_cast<size_t>(i);
-    with_nv(b.nv, [&](auto N_) {
+    const auto sp = static_cast<size_t>(b.parent);
+    if (b.joint == JointType::Free) {
+      if (b.parent > 0) {
+        const Vec6 pa = free_S_inverse_transpose(data.S[si], b.bodytojoint, data.tau.segment<6>(b.v_index));
+        data.pA[sp] += data.X_parent[si].transpose_apply_force(pa);
+      }
+      continue;
+    }
+    with_nv_small(b.nv, [&](auto N_) {
       constexpr int N = decltype(N_)::value;
-      const auto S = data.S[si].leftCols<N>();
-      Eigen::Matrix<double, 6, N> U = data.IA[si] * S;
-      const Eigen::Matrix<double, N, N> D = S.transpose() * U;
-      const Eigen::Matrix<double, N, N> Dinv = D.llt().solve(Eigen::Matrix<double, N, N>::Identity());
+      const Eigen::Matrix<double, 6, N> S = data.S[si].leftCols<N>();
+      const Eigen::Matrix<double, 6, N> U = data.IA[si].lazyProduct(S);
+      const Eigen::Matrix<double, N, N> D = S.transpose().lazyProduct(U);
+      Eigen::Matrix<double, N, N> Dinv;
+      if constexpr (N == 1) {
+        Dinv(0, 0) = 1.0 / D(0, 0);
+      } else {
+        static_assert(N == 2, "pin and u-joint only; free joints are handled above");
+        const double det = D(0, 0) * D(1, 1) - D(0, 1) * D(1, 0);
+        Dinv << D(1, 1) / det, -D(0, 1) / det, -D(1, 0) / det, D(0, 0) / det;
+      }
       const Eigen::Matrix<double, N, 1> u = data.tau.segment<N>(b.v_index) - S.transpose() * data.pA[si];
       data.U[si].leftCols<N>() = U;
       data.Dinv[si].topLeftCorner<N, N>() = Dinv;
       data.u[si].head<N>() = u;
       if (b.parent > 0) {  // the base's motion is prescribed: nothing to accumulate into it
-        const auto sp = static_cast<size_t>(b.parent);
-        const Mat6 Ia = data.IA[si] - U * Dinv * U.transpose();
+        const Mat6 Ia = data.IA[si] - U.lazyProduct(Dinv.lazyProduct(U.transpose()));
         const Vec6 pa = data.pA[si] + Ia * data.c[si] + U * (Dinv * u);
-        const Mat6 X = data.X_parent[si].matrix();
-        data.IA[sp].noalias() += X.transpose() * Ia * X;
+        add_transformed_inertia(data.X_parent[si], Ia, data.IA[sp]);
         data.pA[sp] += data.X_parent[si].transpose_apply_force(pa);
       }
     });
@@ -177,7 +237,14 @@ void aba_passes(const Model& model, Data& data, const BaseMotion& base) {
     const Body& b = model.body(i);
     const auto si = static_cast<size_t>(i), sp = static_cast<size_t>(b.parent);
     const Vec6 ap = data.X_parent[si].apply_motion(data.a[sp]) + data.c[si];
-    with_nv(b.nv, [&](auto N_) {
+    if (b.joint == JointType::Free) {
+      const Vec6 z = free_S_inverse_transpose(data.S[si], b.bodytojoint, data.tau.segment<6>(b.v_index)) - data.pA[si];
+      const Vec6 a = data.IA[si].llt().solve(z);
+      data.a[si] = a;
+      data.ddq.segment<6>(b.v_index) = free_S_inverse(data.S[si], b.bodytojoint, a - ap);
+      continue;
+    }
+    with_nv_small(b.nv, [&](auto N_) {
       constexpr int N = decltype(N_)::value;
       const Eigen::Matrix<double, N, 1> qdd =
           data.Dinv[si].topLeftCorner<N, N>() *

@@ -7,6 +7,7 @@
 #include <sunmatrix/sunmatrix_dense.h>
 #include <sunnonlinsol/sunnonlinsol_fixedpoint.h>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdlib>
 
@@ -28,11 +29,12 @@ struct Integrator::Access {
   static void error_handler(int code, const char* module, const char* function, char* msg, void* self);
 };
 
+Vec3 base_rotation_increment(const Vec3& omega0, const Vec3& domega, double h) {
+  return omega0 * h + domega * (0.5 * h * h) + omega0.cross(domega) * (h * h * h / 12.0);
+}
+
 Integrator::Integrator(const Model& model, const IntegratorOptions& options)
-    : model_(model),
-      options_(options),
-      data_(model),
-      y_backup_(Eigen::VectorXd::Zero(model.nq() + model.nv() + 4)) {}
+    : model_(model), options_(options), data_(model), y_backup_(Eigen::VectorXd::Zero(model.nq() + model.nv())) {}
 
 std::unique_ptr<Integrator> Integrator::create(const Model& model, const IntegratorOptions& options,
                                                std::string& error) {
@@ -49,7 +51,7 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
     return nullptr;
   }
   std::unique_ptr<Integrator> self(new Integrator(model, options));
-  const sunindextype n = model.nq() + model.nv() + 4;
+  const sunindextype n = model.nq() + model.nv();
   SUNContext ctx = nullptr;
   if (SUNContext_Create(nullptr, &ctx) != 0 || !ctx) {
     error = "SUNContext_Create failed";
@@ -62,10 +64,15 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
     return nullptr;
   }
   self->y_ = y;
+  // Fused vector operations: fewer passes and calls per internal step (CVODE's per-step overhead is a
+  // few dozen operations on this short vector).
+  if (N_VEnableFusedOps_Serial(y, SUNTRUE) != 0) {
+    error = "N_VEnableFusedOps_Serial failed";
+    return nullptr;
+  }
   N_VConst(0.0, y);
   Eigen::Map<Eigen::VectorXd> ym(N_VGetArrayPointer(y), n);
   ym.head(model.nq()) = model.neutral();
-  ym[n - 1] = 1.0;  // base quaternion identity
   void* mem = CVodeCreate(options.method == Method::Adams ? CV_ADAMS : CV_BDF, ctx);
   if (!mem) {
     error = "CVodeCreate failed";
@@ -82,6 +89,11 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
   if (!check(CVodeSetUserData(mem, self.get()), "CVodeSetUserData")) return nullptr;
   if (!check(CVodeSStolerances(mem, options.rtol, options.atol), "CVodeSStolerances")) return nullptr;
   if (!check(CVodeSetMaxNumSteps(mem, options.max_steps), "CVodeSetMaxNumSteps")) return nullptr;
+  if (options.init_step > 0.0 && !check(CVodeSetInitStep(mem, options.init_step), "CVodeSetInitStep")) return nullptr;
+  if (options.max_order > 0 && !check(CVodeSetMaxOrd(mem, options.max_order), "CVodeSetMaxOrd")) return nullptr;
+  if (options.eta_max_early > 0.0 &&
+      !check(CVodeSetEtaMaxEarlyStep(mem, options.eta_max_early), "CVodeSetEtaMaxEarlyStep"))
+    return nullptr;
   if (options.method == Method::Adams) {
     SUNNonlinearSolver nls = SUNNonlinSol_FixedPoint(y, 0, ctx);
     if (!nls) {
@@ -130,10 +142,6 @@ Eigen::Map<const Eigen::VectorXd> Integrator::q() const {
 Eigen::Map<const Eigen::VectorXd> Integrator::v() const {
   return {N_VGetArrayPointer(static_cast<N_Vector>(y_)) + model_.nq(), model_.nv()};
 }
-Vec4 Integrator::q_IF2BB() const {
-  return Eigen::Map<const Vec4>(N_VGetArrayPointer(static_cast<N_Vector>(y_)) + model_.nq() + model_.nv());
-}
-
 void Integrator::normalize_quaternions() {
   double* y = N_VGetArrayPointer(static_cast<N_Vector>(y_));
   for (const Body& b : model_.bodies())
@@ -141,24 +149,27 @@ void Integrator::normalize_quaternions() {
       Eigen::Map<Vec4> qq(y + b.q_index + 3);
       qq /= qq.norm();
     }
-  Eigen::Map<Vec4> qb(y + model_.nq() + model_.nv());
-  qb /= qb.norm();
+  q_IF2BB_ /= q_IF2BB_.norm();
 }
 
 void Integrator::set_state(double t, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Vec4& q_IF2BB) {
   double* y = N_VGetArrayPointer(static_cast<N_Vector>(y_));
   Eigen::Map<Eigen::VectorXd>(y, model_.nq()) = q;
   Eigen::Map<Eigen::VectorXd>(y + model_.nq(), model_.nv()) = v;
-  Eigen::Map<Vec4>(y + model_.nq() + model_.nv()) = q_IF2BB;
+  q_IF2BB_ = q_IF2BB;
   normalize_quaternions();
   t_ = t;
   omega_end_.setZero();
+  next_init_step_ = 0.0;
 }
 
-void Integrator::set_state_vector(double t, const Eigen::VectorXd& yv, const Vec3& omega_BB_BB) {
+void Integrator::set_base_attitude(const Vec4& q_IF2BB) { q_IF2BB_ = q_IF2BB / q_IF2BB.norm(); }
+
+void Integrator::set_state_vector(double t, const Eigen::VectorXd& yv, const Vec4& q_IF2BB, const Vec3& omega_BB_BB) {
   N_Vector y = static_cast<N_Vector>(y_);
   Eigen::Map<Eigen::VectorXd>(N_VGetArrayPointer(y), N_VGetLength(y)) = yv;
   t_ = t;
+  q_IF2BB_ = q_IF2BB;
   omega_end_ = omega_BB_BB;
 }
 
@@ -176,8 +187,7 @@ int Integrator::Access::rhs(realtype t, N_Vector yv, N_Vector ydotv, void* selfv
   const int nq = m.nq(), nv = m.nv();
   const Eigen::Map<const Eigen::VectorXd> q(y, nq), v(y + nq, nv);
   const StepInputs& u = *me->inputs_;
-  BaseMotion base;
-  base.q_IF2BB = Eigen::Map<const Vec4>(y + nq + nv);
+  BaseMotion base;  // attitude identity: the dynamics depend on relative attitudes only (no gravity)
   // Constant angular acceleration over the step (inputs piecewise constant).
   base.omega_BB_BB = u.base.omega_BB_BB + u.base.domega_BB_BB * (t - me->t_step_);
   base.domega_BB_BB = u.base.domega_BB_BB;
@@ -186,7 +196,6 @@ int Integrator::Access::rhs(realtype t, N_Vector yv, N_Vector ydotv, void* selfv
   Eigen::Map<Eigen::VectorXd> qdot(yd, nq);
   configuration_rate(m, q, v, qdot);
   Eigen::Map<Eigen::VectorXd>(yd + nq, nv) = qdd;
-  Eigen::Map<Vec4>(yd + nq + nv) = quaternion_rate(base.q_IF2BB, base.omega_BB_BB);
   return 0;
 }
 
@@ -208,6 +217,8 @@ bool Integrator::advance(double t, double h, const StepInputs& u, std::string& e
   cvode_message_.clear();
   int flag = CVodeReInit(mem_, t, y);
   if (flag == CV_SUCCESS) flag = CVodeSetStopTime(mem_, t + h);
+  if (flag == CV_SUCCESS && options_.reuse_init_step)
+    flag = CVodeSetInitStep(mem_, next_init_step_ > 0.0 ? std::min(next_init_step_, h) : options_.init_step);
   double tret = t;
   if (flag == CV_SUCCESS) flag = CVode(mem_, t + h, y, &tret, CV_NORMAL);
   long nst = 0, nfe = 0;
@@ -222,6 +233,13 @@ bool Integrator::advance(double t, double h, const StepInputs& u, std::string& e
     if (!cvode_message_.empty()) error += ": " + cvode_message_;
     ym = y_backup_;  // leave the state of t, not a partial step
     return false;
+  }
+  q_IF2BB_ = compose(u.base.q_IF2BB / u.base.q_IF2BB.norm(),
+                     quaternion_from_rotation_vector(
+                         base_rotation_increment(u.base.omega_BB_BB, u.base.domega_BB_BB, h)));
+  if (options_.reuse_init_step) {
+    double h0 = 0.0;
+    if (CVodeGetActualInitStep(mem_, &h0) == CV_SUCCESS && h0 > 0.0) next_init_step_ = h0;
   }
   normalize_quaternions();
   t_ = t + h;

@@ -2,9 +2,13 @@
 // instances may run in parallel threads. The inputs are piecewise constant over a communication step, so the
 // integrator is re-initialised (CVodeReInit) at every communication point and quaternions are renormalised
 // there. Within a step the base's angular acceleration is held constant and its attitude and rate evolve with
-// it: omega(t) = omega(t_k) + domega (t - t_k), q_IF2BB integrated with the other states.
+// it: omega(t) = omega(t_k) + domega (t - t_k).
 //
-// State vector y = [q (nq), v (nv), q_IF2BB (4)].
+// CVODE's state is y = [q (nq), v (nv)]. The base attitude does not enter the dynamics (no gravity: every
+// force element acts between bodies, so only relative attitudes matter), so it is advanced outside CVODE by
+// the Magnus expansion of the body-rate kinematics for a rate linear in time (base_rotation_increment), exact
+// to O(h^4 |omega|^2 |domega|); an O(1) quaternion in CVODE would otherwise set the error scale of the relative
+// tolerance and cost steps.
 #pragma once
 
 #include <memory>
@@ -21,6 +25,12 @@ struct IntegratorOptions {
   double atol = 1e-12;      //!< [state units] CVODE absolute tolerance, all components
   long max_steps = 20000;   //!< CVODE internal steps allowed per communication step
   Method method = Method::Adams;  //!< Adams-Moulton with fixed-point iteration (non-stiff) or BDF + Newton
+  double init_step = 0.0;   //!< [s] first internal step after each re-initialisation; 0: CVODE's estimate
+  //! Start each step with the first internal step CVODE used in the previous one (saves CVODE's own estimate,
+  //! which costs right-hand-side evaluations); the first step of all uses init_step or CVODE's estimate.
+  bool reuse_init_step = true;
+  int max_order = 0;        //!< maximum method order; 0: CVODE's default (12 Adams, 5 BDF)
+  double eta_max_early = 0.0;  //!< step growth limit in the first steps after a re-initialisation; 0: default (10)
 };
 
 //! Inputs held constant over one communication step.
@@ -29,6 +39,11 @@ struct StepInputs {
   Eigen::VectorXd tau;          //!< [N m, N] joint forces (nv)
   Eigen::VectorXd point_force;  //!< [N] point-force magnitudes (Model::point_forces().size())
 };
+
+//! Rotation vector Omega (body axes at the start) of a body turning with omega(t) = omega0 + domega t over
+//! [0, h]: R(h) = R(0) exp(skew(Omega)). Magnus expansion: Omega = omega0 h + domega h^2/2
+//! + (h^3/12) omega0 x domega (the next terms are O(h^4 |omega0|^2 |domega|) and O(h^5 |domega|^2 |omega0|)).
+Vec3 base_rotation_increment(const Vec3& omega0, const Vec3& domega, double h);
 
 class Integrator {
  public:
@@ -40,6 +55,8 @@ class Integrator {
 
   //! Set time and state (quaternions are normalised). Base attitude from q_base.
   void set_state(double t, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Vec4& q_IF2BB);
+  //! Replace the base attitude in the state (the base trajectory is prescribed; each step starts from it).
+  void set_base_attitude(const Vec4& q_IF2BB);
   //! Advance from t to t + h with inputs u held constant. False with a message on failure (state unchanged
   //! then). The caller checks inputs for finiteness; t must equal time().
   bool advance(double t, double h, const StepInputs& u, std::string& error);
@@ -47,17 +64,20 @@ class Integrator {
   double time() const { return t_; }
   Eigen::Map<const Eigen::VectorXd> q() const;
   Eigen::Map<const Eigen::VectorXd> v() const;
-  Vec4 q_IF2BB() const;
+  const Vec4& q_IF2BB() const { return q_IF2BB_; }
   //! Base rate at time() (omega at the step start plus domega times the step).
   const Vec3& omega_BB_BB() const { return omega_end_; }
   const Model& model() const { return model_; }
   const IntegratorOptions& options() const { return options_; }
-  //! The whole state y = [q, v, q_IF2BB], for saving and restoring.
+  //! CVODE's state y = [q, v], for saving and restoring (with q_IF2BB(), omega_BB_BB() and time()).
   Eigen::Map<const Eigen::VectorXd> state() const;
-  void set_state_vector(double t, const Eigen::VectorXd& y, const Vec3& omega_BB_BB);
+  void set_state_vector(double t, const Eigen::VectorXd& y, const Vec4& q_IF2BB, const Vec3& omega_BB_BB);
   //! Counters of the last advance (CVODE internal steps and right-hand-side evaluations).
   long last_steps() const { return last_steps_; }
   long last_rhs_evaluations() const { return last_rhs_; }
+  //! The first internal step the next advance will try (0: CVODE's estimate); saved with the state.
+  double next_init_step() const { return next_init_step_; }
+  void set_next_init_step(double h0) { next_init_step_ = h0 > 0.0 ? h0 : 0.0; }
 
  private:
   Integrator(const Model& model, const IntegratorOptions& options);
@@ -78,6 +98,8 @@ class Integrator {
   double t_step_ = 0.0;    // start of the current step (base-rate reference)
   const StepInputs* inputs_ = nullptr;  // valid during advance()
   Vec3 omega_end_ = Vec3::Zero();
+  Vec4 q_IF2BB_{0.0, 0.0, 0.0, 1.0};
+  double next_init_step_ = 0.0;  // [s] 0: let CVODE estimate (part of the state for bit-exact replay)
   std::string cvode_message_;  // last message from CVODE's error handler
   long last_steps_ = 0, last_rhs_ = 0;
   Eigen::VectorXd y_backup_;  // the state at the start of a step, restored if CVODE fails
