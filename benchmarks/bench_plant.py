@@ -81,7 +81,8 @@ def run_simulate_fmu(path, n, inputs):
     t, q, w, dw, f_vc = inputs
     cols = [("time", np.float64)] + [(f"basebody.q[{i}]", np.float64) for i in range(1, 5)] + \
            [(f"basebody.w[{i}]", np.float64) for i in range(1, 4)] + [(f"basebody.dw[{i}]", np.float64) for i in range(1, 4)] + \
-           [(f"voicecoil.f[{i}]", np.float64) for i in range(1, 7)]
+           [(f"voicecoil.f[{i}]", np.float64) for i in range(1, 7)] + \
+           [(f"gimbal.tau[{i}]", np.float64) for i in range(1, 3)] + [(f"fsm.tau[{i}]", np.float64) for i in range(1, 3)]
     sig = np.zeros(n, dtype=cols)
     sig["time"] = t
     for i in range(4):
