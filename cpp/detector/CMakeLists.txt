@@ -1,0 +1,5 @@
+# Photon-counting array model (paper sections 2.5, 2.5.1): no FMI, no Python.
+add_library(pysim_detector STATIC src/array.cpp src/counters.cpp src/random.cpp)
+target_include_directories(pysim_detector PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
+target_compile_features(pysim_detector PUBLIC cxx_std_17)
+target_compile_options(pysim_detector PRIVATE ${PYSIM_WARNINGS})

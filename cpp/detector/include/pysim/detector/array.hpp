@@ -1,0 +1,131 @@
+// The 128 x 128 photon-counting array (paper sections 2.5 and 2.5.1): mean photon rates of every pixel from
+// the uplink and downlink spots, the Earth image and the background; counts drawn per counter class.
+//
+// Model and data apart (STYLE): ArrayModel is the immutable description (parameters, background map);
+// Integration is the workspace of one frame, which accumulates each pixel's expected counts per counter class
+// step by step while the spots move, and draws the counts when the frame is read. Because a sum of
+// independent Poisson counts is Poisson with the summed mean, drawing once per frame from the accumulated
+// means gives exactly the statistics of photon arrivals counted along the spots' paths.
+//
+// Focal-plane convention (ICD): x is the column, y the row; pixel (row i, column j) covers [j, j+1) x [i, i+1);
+// pixel index = 128 i + j.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pysim/detector/counters.hpp"
+
+namespace pysim::detector {
+
+inline constexpr int kSide = 128;                  //!< pixels per side of the array
+inline constexpr int kPixels = kSide * kSide;      //!< 16384
+inline constexpr int kWindowSide = 4;              //!< readable subwindows are 4 x 4 pixels
+inline constexpr int kWindowPixels = 16;
+inline constexpr int kWindows = 64;                //!< readable subwindows
+inline constexpr int kReadPixels = kWindows * kWindowPixels;  //!< 1024
+
+//! Parameters of the array model. Defaults: see docs/detector.md for the source or assumption of each.
+struct ArrayParams {
+  double slot_time = 1e-6;           //!< [s] T_s, command-channel slot (assumption); a period is 4 slots
+  double counter_offset = 0.0;       //!< [-] E, counter offset as a fraction of a slot, 0 <= E < 1
+  double background_flux = 1e4;      //!< [photons/s/pixel] uniform background (paper Figure 3)
+  double uplink_sigma = 0.3;         //!< [px] Gaussian width of the uplink spot (assumption: small vs a pixel)
+  double downlink_sigma = 0.3;       //!< [px] Gaussian width of the downlink spot (assumption)
+  double earth_diameter = 4.0;       //!< [px] Earth disc diameter (paper Figure 3)
+  double earth_flux = 5e4;           //!< [photons/s/pixel] Earth brightness per fully lit pixel (Figure 3)
+  double earth_phase = 1.0;          //!< [-] lit fraction of the disc: 1 full, 0.5 half, < 0.5 crescent
+  double earth_offset_x = 1.4142135623730951;  //!< [px] Earth centre minus uplink spot, column
+  double earth_offset_y = 1.4142135623730951;  //!< [px] ... row: half a diameter to the south-east, so the
+                                               //!< beacon sits on the north-west limb (section 2.5.1)
+  double earth_bright_limb_angle = -2.356194490192345;  //!< [rad] direction of the lit limb from the Earth
+                                                        //!< centre, from +x towards +y (default: the beacon)
+  uint64_t seed = 0;                 //!< photon-noise seed
+};
+
+//! "" if the parameters are valid, else a message naming the parameter, its value and what was expected.
+std::string check(const ArrayParams& p);
+
+//! Beam positions and intensities held during one communication step (the FMU's inputs).
+struct SpotInputs {
+  double uplink_x = 64.0;       //!< [px] uplink spot centre, column
+  double uplink_y = 64.0;       //!< [px] row
+  double uplink_flux = 0.0;     //!< [photons/s] mean uplink intensity integrated over the plane (lambda_s)
+  double downlink_x = 90.0;     //!< [px]
+  double downlink_y = 90.0;     //!< [px]
+  double downlink_flux = 0.0;   //!< [photons/s] downlink intensity (constant in time)
+};
+
+//! "" if the inputs are finite with non-negative fluxes, else a message naming the input.
+std::string check(const SpotInputs& in);
+
+//! Reads a background map: 128 lines of 128 numbers [photons/s/pixel], row 0 first; blank lines and lines
+//! starting with '#' are skipped. Throws std::runtime_error naming the file, the line and the problem.
+std::vector<double> read_background_map(const std::string& path);
+
+class ArrayModel {
+ public:
+  //! Throws std::invalid_argument if check(p) fails or the map has the wrong size or negative values.
+  //! `background_map` (empty for none, else 16384 values [photons/s/pixel]) is added to the uniform level.
+  explicit ArrayModel(const ArrayParams& p, std::vector<double> background_map = {});
+
+  const ArrayParams& params() const { return p_; }
+  bool has_map() const { return !map_.empty(); }
+  const std::vector<double>& background_map() const { return map_; }
+  //! [photons/s] background of a pixel (uniform level plus map).
+  double background(int pixel) const { return p_.background_flux + (map_.empty() ? 0.0 : map_[pixel]); }
+  //! [-] lit fraction of pixel (row, col) covered by the Earth image centred at (xc, yc) [px].
+  double earth_coverage(int row, int col, double xc, double yc) const;
+
+ private:
+  ArrayParams p_;
+  std::vector<double> map_;
+};
+
+//! The expected counts of one pixel per counter class, and what follows from them.
+struct PixelMeans {
+  std::array<double, kClasses> n{};  //!< [counts] mean of n_c
+  double U() const { return n[0] + n[1] - n[2] - n[3]; }
+  double V() const { return n[0] - n[1] + n[2] - n[3]; }
+  double S() const { return n[0] + n[1] + n[2] + n[3]; }
+};
+
+class Integration {
+ public:
+  Integration();  //!< allocates its fixed workspace once (16384 x 4 accumulators)
+
+  //! Starts a new frame: forgets every accumulated count (cost proportional to the pixels touched).
+  void clear();
+  //! Adds one communication step [tau0, tau1] (seconds from the beacon epoch) with the inputs held
+  //! constant. Only the spots' and the Earth's footprints are touched; the uniform background and the map
+  //! are added analytically at readout. Does not allocate. Inputs must pass check(in).
+  void add_step(const ArrayModel& m, const SpotInputs& in, double tau0, double tau1);
+
+  //! Expected class counts of a pixel over the frame so far.
+  PixelMeans means(const ArrayModel& m, int pixel) const;
+  //! Draws the counts of one pixel: U, V, S [counts] from the stream of (seed, frame, pixel).
+  void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S) const;
+  //! Reads 64 subwindows in ICD order (index 16 k + 4 i + j): a window with x0 < 0 reads 0. Every other
+  //! window must lie inside the array (check_windows). Does not allocate.
+  void read_windows(const ArrayModel& m, uint64_t frame, const int32_t* x0, const int32_t* y0, double* U,
+                    double* V, double* S) const;
+
+  double integrated_time() const;  //!< [s] total time added since clear()
+  const ClassTimes& times() const { return times_; }
+
+ private:
+  void add(int pixel, const std::array<double, kClasses>& mu);
+
+  std::vector<std::array<double, kClasses>> acc_;  // [counts] per pixel: spots and Earth
+  std::vector<int32_t> touched_;                   // pixels with a non-zero accumulator
+  std::vector<uint8_t> is_touched_;
+  ClassTimes times_{};                             // class times of the frame, for the background
+};
+
+//! "" if every window is off (x0 < 0) or inside the array (0 <= x0, y0 <= 124), else a message naming the
+//! first offending window (1-based, as the FMU's variables) and its top-left pixel.
+std::string check_windows(const int32_t* x0, const int32_t* y0, int n = kWindows);
+
+}  // namespace pysim::detector

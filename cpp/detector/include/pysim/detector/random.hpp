@@ -1,0 +1,68 @@
+// Reproducible photon noise: a counter-based choice of random streams and an exact Poisson sampler.
+//
+// Every (seed, frame, pixel) triple owns its own xoshiro256** stream (Blackman & Vigna 2018), seeded by
+// hashing the triple with the SplitMix64 finaliser (Steele, Lea & Flood 2014). A pixel's counts therefore do
+// not depend on which windows are read, in which order, or how many instances run in parallel: the FMU's
+// readable pixels equal the same pixels of the full-frame simulation, bit for bit. Nothing here is a
+// std:: distribution (their algorithms differ between standard libraries); the only transcendental functions
+// used are std::exp, std::log and std::sqrt.
+#pragma once
+
+#include <cstdint>
+
+namespace pysim::detector {
+
+//! SplitMix64 output function: a bijective 64-bit mixer with good avalanche.
+inline uint64_t mix64(uint64_t z) {
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ULL;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBULL;
+  return z ^ (z >> 31);
+}
+
+//! The key of the stream that draws the counts of `pixel` (row * 128 + column) in integration `frame`.
+inline uint64_t stream_key(uint64_t seed, uint64_t frame, uint64_t pixel) {
+  constexpr uint64_t kGolden = 0x9E3779B97F4A7C15ULL;  // Weyl increment of SplitMix64
+  uint64_t k = mix64(seed + kGolden);
+  k = mix64(k ^ (frame + 0x632BE59BD9B4E019ULL));
+  return mix64(k ^ (pixel + 0x85157AF5ULL * kGolden));
+}
+
+//! xoshiro256**: 256 bits of state, period 2^256 - 1; the state is filled from the key by SplitMix64 as its
+//! authors recommend, so nearby keys give unrelated streams.
+class Stream {
+ public:
+  explicit Stream(uint64_t key) {
+    constexpr uint64_t kGolden = 0x9E3779B97F4A7C15ULL;
+    for (auto& w : s_) {
+      key += kGolden;
+      w = mix64(key);
+    }
+  }
+  uint64_t next() {
+    const uint64_t result = rotl(s_[1] * 5, 7) * 9;
+    const uint64_t t = s_[1] << 17;
+    s_[2] ^= s_[0];
+    s_[3] ^= s_[1];
+    s_[1] ^= s_[2];
+    s_[0] ^= s_[3];
+    s_[2] ^= t;
+    s_[3] = rotl(s_[3], 45);
+    return result;
+  }
+  //! Uniform on [0, 1) with 53 random bits.
+  double uniform() { return static_cast<double>(next() >> 11) * 0x1.0p-53; }
+
+ private:
+  static uint64_t rotl(uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
+  uint64_t s_[4];
+};
+
+//! log(k!) for k >= 0: a product for small k, the Stirling series of lgamma(k + 1) beyond (error < 1e-12).
+double log_factorial(uint64_t k);
+
+//! One Poisson variate of the given mean (>= 0, finite): inversion by sequential search below a mean of 10,
+//! Hoermann's transformed rejection with squeeze (PTRS, Insurance: Math. Econ. 12, 1993) from 10 up. Both are
+//! exact samplers: the distribution is Poisson up to floating-point rounding.
+uint64_t poisson(Stream& g, double mean);
+
+}  // namespace pysim::detector

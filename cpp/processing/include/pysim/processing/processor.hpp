@@ -1,0 +1,169 @@
+// Portable detector processing (paper sections 2.5.1, 3.1, 3.2, 3.4; eqs 22, 23, 30-33), written as flight
+// code: fixed-size buffers, no allocation and no exceptions per frame (process() and make_layout() are
+// noexcept and return a status), deterministic, and no dependency beyond the C++17 standard library.
+// Configuration (the constructor) may allocate and throw; it happens once, on the ground as it were.
+//
+// Inputs per frame are the readout of the 64 subwindows of 4 x 4 pixels (ICD order: U[16 k + 4 i + j] for
+// window k, row i, column j) and the windows' top-left pixels x0[k], y0[k] (x0 < 0: window off).
+//
+// Decisions where the paper is loose (docs/processing.md):
+//  - eq 23 is normalised: x = x0 + sum_j (j + 0.5) sum_i W_ij / Z (DESIGN).
+//  - eq 33 is a weighted mean of the valid windows' centroids, weights Z(k) by default (the pooled centroid of
+//    the valid windows) or equal weights (eq 33 divided by the number of valid windows).
+//  - Window roles follow from the mode: in modes 1 and 2 every active window looks for the uplink; in mode 3
+//    window 0 is the uplink window, window 1 the downlink window and any other active window only samples
+//    the background.
+#pragma once
+
+#include <array>
+#include <cstdint>
+#include <string>
+#include <vector>
+
+#include "pysim/processing/statistics.hpp"
+
+namespace pysim::processing {
+
+inline constexpr int kSide = 128;           //!< array size [px]
+inline constexpr int kWindowSide = 4;       //!< readout subwindow [px]
+inline constexpr int kWindowPixels = 16;
+inline constexpr int kWindows = 64;
+inline constexpr int kReadPixels = kWindows * kWindowPixels;
+inline constexpr int kMaxWindowOrigin = kSide - kWindowSide;  //!< 124
+
+enum class Status : int {
+  Ok = 0,
+  BadMode = 1,      //!< mode not 1, 2 or 3
+  BadLayout = 2,    //!< an active window is partly outside the array
+  BadInput = 3,     //!< a non-finite counter value or reference position
+};
+const char* status_message(Status s);
+
+enum class WindowRole : int { Off = 0, Uplink = 1, Downlink = 2, Background = 3 };
+//! The role of window k in a mode (header comment).
+WindowRole window_role(int mode, int k, int32_t x0);
+
+enum class BackgroundMode : int {
+  Global = 0,  //!< one estimate: median over windows without signal of their mean S, smoothed over frames
+  Local = 1,   //!< each window's threshold from its own mean S (constant false-alarm rate under a
+               //!< non-uniform background such as the Earth; costs sensitivity for weak signals)
+};
+
+enum class Mode2Weighting : int {
+  Z = 0,      //!< weights Z(k): the pooled centroid of the valid windows
+  Equal = 1,  //!< eq 33 divided by the number of valid windows
+};
+
+struct Config {
+  Statistic statistic = Statistic::SquareLaw;            //!< W of section 2.5
+  ThresholdMethod threshold = ThresholdMethod::ChiSquare;  //!< eq 22 variant
+  double pfa = 1e-4;            //!< [-] design false-alarm probability per window and frame (assumption)
+  double min_threshold = 1.0;   //!< [counts^2] floor of gamma, so that a background-free frame flags nothing
+  int and_samples = 3;          //!< [frames] the 3-sample AND of section 3.1 (1 = off), 1..16
+  bool schmitt = false;         //!< Schmitt trigger on the detection statistic (section 3.1, option)
+  double schmitt_release_pfa = 0.5;  //!< [-] the trigger releases below the threshold of this PFA
+  int mode2_size = 3;           //!< odd n: mode 2 uses an n x n array of windows (1..7, paper: 3)
+  Mode2Weighting mode2_weighting = Mode2Weighting::Z;
+  int track_window = 4;         //!< [px] 4, or 2 for the 2 x 2 tracking windows of section 5 (mode 3)
+  int mode3_background_windows = 0;  //!< spare windows on the mode 1 grid in mode 3, for the background
+  BackgroundMode background_mode = BackgroundMode::Global;
+  double background_init = -1.0;  //!< [counts/pixel/frame] initial estimate; < 0: from the first frame
+  double background_gain = 1.0;   //!< [-] per-frame smoothing gain of the estimate, 0 < g <= 1
+  bool downlink_subtract_background = false;  //!< S - background in the downlink centroid (paper: plain S)
+  double downlink_detect_sigma = 5.0;  //!< [-] downlink valid if its window's excess S exceeds this many
+                                       //!< Poisson standard deviations of the background
+};
+
+//! "" if the configuration is valid, else a message naming the field, its value and what was expected.
+std::string check(const Config& c);
+
+//! Top-left pixels of the 64 readout windows for a mode.
+struct Layout {
+  int mode = 1;
+  std::array<int32_t, kWindows> x0{};  //!< [px] column of the top-left pixel, < 0 for off
+  std::array<int32_t, kWindows> y0{};  //!< [px] row
+};
+
+//! Subwindow layouts (section 3.4): mode 1, 64 windows on an 8 x 8 grid of pitch 16 px (each centred in its
+//! 16 x 16 cell); mode 2, an odd n x n array centred on the rounded uplink reference; mode 3, window 0
+//! centred on the rounded uplink reference and window 1 on the rounded downlink reference. A window centred
+//! on the integer r spans [r - 2, r + 2): the reference sits on the corner of its four central pixels.
+//! Windows that would leave the array are moved inside it (mode 2 moves its whole array); nothing is ever
+//! read outside. References are in px (pixel centres at +0.5). Returns BadInput for a non-finite reference
+//! (used by modes 2 and 3) or BadMode; `out` is then mode 1's layout.
+Status make_layout(const Config& c, int mode, double uplink_ref_x, double uplink_ref_y, double downlink_ref_x,
+                   double downlink_ref_y, Layout& out) noexcept;
+
+//! What the processing of one frame gives.
+struct WindowResult {
+  WindowRole role = WindowRole::Off;
+  int npix = 0;           //!< pixels in the statistic: 16, or 4 for a 2 x 2 tracking window
+  double Z = 0.0;         //!< [counts^2] sum of W (eq 22)
+  double gamma = 0.0;     //!< [counts^2] threshold applied
+  bool valid = false;     //!< F_R(k), eq 22 (uplink-role windows only)
+  double x = 0.0, y = 0.0;  //!< [px] eq 23 centroid of W in array coordinates (window centre if Z <= 0)
+  double sum_S = 0.0;     //!< [counts] sum of S over the statistic's pixels
+};
+
+struct FrameResult {
+  int mode = 1;
+  std::array<WindowResult, kWindows> window{};
+  int k_star = -1;              //!< eq 30: argmax Z(k) over uplink windows (mode 3: the uplink window)
+  bool uplink_valid_raw = false;  //!< F_R of eq 30 (mode 1), eq 32 (mode 2) or the uplink window (mode 3)
+  bool uplink_valid = false;    //!< after the optional Schmitt trigger and the AND over and_samples frames
+  double uplink_x = 0.0;        //!< [px] eq 31 (mode 1, 3) or eq 33 (mode 2); NaN without uplink window
+  double uplink_y = 0.0;
+  bool downlink_valid = false;  //!< mode 3: the downlink window sees the downlink above the background
+  double downlink_x = 0.0;      //!< [px] eq 23 with S (section 3.2); NaN outside mode 3
+  double downlink_y = 0.0;
+  double background = 0.0;      //!< [counts/pixel/frame] global background used for this frame's thresholds
+  double threshold = 0.0;       //!< [counts^2] gamma of a full window at that background
+};
+
+class Processor {
+ public:
+  //! Throws std::invalid_argument if check(c) fails. ExactPoisson thresholds are tabulated here.
+  explicit Processor(const Config& c);
+
+  const Config& config() const { return c_; }
+  //! Forgets the background estimate, the AND history and the Schmitt state.
+  void reset() noexcept;
+
+  //! Processes one frame. U, V, S hold kReadPixels values each in ICD order. Never allocates or throws.
+  Status process(int mode, const int32_t* x0, const int32_t* y0, const double* U, const double* V,
+                 const double* S, FrameResult& out) noexcept;
+  Status process(const Layout& l, const double* U, const double* V, const double* S, FrameResult& out) noexcept {
+    return process(l.mode, l.x0.data(), l.y0.data(), U, V, S, out);
+  }
+  Status layout(int mode, double uplink_ref_x, double uplink_ref_y, double downlink_ref_x, double downlink_ref_y,
+                Layout& out) const noexcept {
+    return make_layout(c_, mode, uplink_ref_x, uplink_ref_y, downlink_ref_x, downlink_ref_y, out);
+  }
+
+  //! Detection threshold for npix (16 or 4) pixels at background mu [counts/pixel/frame]. noexcept.
+  double threshold(double mu, int npix) const noexcept { return lookup(detect_[npix == 4 ? 1 : 0], mu); }
+  double release_threshold(double mu, int npix) const noexcept { return lookup(release_[npix == 4 ? 1 : 0], mu); }
+  double background_estimate() const noexcept { return background_; }  //!< < 0 until the first frame
+
+ private:
+  // gamma(mu) = mu * a + b for Gaussian and chi-square (exact in mu); a table of gamma / mu over a
+  // geometric grid of mu for ExactPoisson, interpolated in log mu.
+  struct ThresholdCurve {
+    double slope = 0.0;             // gamma / mu for Gaussian, chi-square, and the ExactPoisson limit mu -> inf
+    std::vector<double> log_mu;     // ExactPoisson grid
+    std::vector<double> ratio;      // gamma / mu at the grid points
+    double floor = 0.0;
+  };
+  ThresholdCurve make_curve(double pfa, int npix) const;
+  static double lookup(const ThresholdCurve& t, double mu) noexcept;
+
+  Config c_;
+  std::array<ThresholdCurve, 2> detect_;   // [0]: 16 pixels, [1]: 4 pixels
+  std::array<ThresholdCurve, 2> release_;
+  double background_ = -1.0;
+  uint32_t history_ = 0;     // raw flags of the last frames, bit 0 the newest
+  int frames_ = 0;           // frames since reset, saturating
+  bool schmitt_state_ = false;
+};
+
+}  // namespace pysim::processing

@@ -1,0 +1,371 @@
+#include "pysim/processing/processor.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <limits>
+#include <stdexcept>
+
+namespace pysim::processing {
+
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// ExactPoisson tables: mu from 1/16 to 1024 counts/pixel/frame in steps of 2^(1/4). Outside, gamma / mu
+// follows the 1/mu approach to the chi-square limit above, and gamma is held below (conservative: the
+// threshold only falls with mu).
+constexpr double kTableMuMin = 1.0 / 16.0;
+constexpr int kTablePoints = 57;  // 1/16 * 2^(56/4) = 1024
+constexpr double kTableStep = 0.25;  // in log2 mu
+
+std::string field(const char* name, double v, const char* expected) {
+  char buf[256];
+  std::snprintf(buf, sizeof(buf), "processing config: %s = %.17g, expected %s", name, v, expected);
+  return buf;
+}
+
+// Window centred on the integer nearest to r: [round(r) - 2, round(r) + 2), kept inside the array.
+int32_t centred_origin(double r) {
+  const double c = std::floor(std::clamp(r, -1e6, 1e6) + 0.5);
+  return static_cast<int32_t>(std::clamp(c - kWindowSide / 2, 0.0, static_cast<double>(kMaxWindowOrigin)));
+}
+
+void mode1_layout(Layout& out) {
+  out.mode = 1;
+  for (int k = 0; k < kWindows; ++k) {
+    // 8 x 8 grid, pitch 16 px, each window centred in its 16 x 16 cell (centre at 16 c + 8).
+    out.x0[k] = 16 * (k % 8) + 6;
+    out.y0[k] = 16 * (k / 8) + 6;
+  }
+}
+
+double median_inplace(double* v, int n) {
+  // n >= 1; nth_element works in place on the fixed buffer (no allocation).
+  const int h = n / 2;
+  std::nth_element(v, v + h, v + n);
+  const double upper = v[h];
+  if (n % 2 == 1) return upper;
+  const double lower = *std::max_element(v, v + h);
+  return 0.5 * (lower + upper);
+}
+
+}  // namespace
+
+const char* status_message(Status s) {
+  switch (s) {
+    case Status::Ok: return "ok";
+    case Status::BadMode: return "mode must be 1, 2 or 3";
+    case Status::BadLayout: return "an active window is partly outside the 128x128 array (expected 0 <= x0, y0 <= 124, or x0 < 0 for off)";
+    case Status::BadInput: return "a counter value or reference position is not finite";
+  }
+  return "unknown status";
+}
+
+WindowRole window_role(int mode, int k, int32_t x0) {
+  if (x0 < 0) return WindowRole::Off;
+  if (mode != 3) return WindowRole::Uplink;
+  if (k == 0) return WindowRole::Uplink;
+  if (k == 1) return WindowRole::Downlink;
+  return WindowRole::Background;
+}
+
+std::string check(const Config& c) {
+  if (static_cast<int>(c.statistic) < 0 || static_cast<int>(c.statistic) > 1)
+    return field("statistic", static_cast<int>(c.statistic), "SquareLaw (0) or BackgroundRobust (1)");
+  if (static_cast<int>(c.threshold) < 0 || static_cast<int>(c.threshold) > 2)
+    return field("threshold", static_cast<int>(c.threshold), "Gaussian (0), ChiSquare (1) or ExactPoisson (2)");
+  if (!(c.pfa >= 1e-10 && c.pfa <= 0.5)) return field("pfa", c.pfa, "1e-10 <= pfa <= 0.5");
+  if (!std::isfinite(c.min_threshold) || c.min_threshold < 0.0)
+    return field("min_threshold", c.min_threshold, "a finite number >= 0 [counts^2]");
+  if (c.and_samples < 1 || c.and_samples > 16) return field("and_samples", c.and_samples, "1..16 frames");
+  if (c.schmitt && !(c.schmitt_release_pfa > c.pfa && c.schmitt_release_pfa < 1.0))
+    return field("schmitt_release_pfa", c.schmitt_release_pfa, "pfa < release pfa < 1");
+  if (c.mode2_size < 1 || c.mode2_size > 7 || c.mode2_size % 2 == 0)
+    return field("mode2_size", c.mode2_size, "an odd number 1..7 (n x n windows, n^2 <= 64)");
+  if (static_cast<int>(c.mode2_weighting) < 0 || static_cast<int>(c.mode2_weighting) > 1)
+    return field("mode2_weighting", static_cast<int>(c.mode2_weighting), "Z (0) or Equal (1)");
+  if (c.track_window != 4 && c.track_window != 2) return field("track_window", c.track_window, "4 or 2 [px]");
+  if (c.mode3_background_windows < 0 || c.mode3_background_windows > 62)
+    return field("mode3_background_windows", c.mode3_background_windows, "0..62");
+  if (static_cast<int>(c.background_mode) < 0 || static_cast<int>(c.background_mode) > 1)
+    return field("background_mode", static_cast<int>(c.background_mode), "Global (0) or Local (1)");
+  if (!std::isfinite(c.background_init))
+    return field("background_init", c.background_init, "a finite number [counts/pixel/frame] (< 0: unknown)");
+  if (!(c.background_gain > 0.0 && c.background_gain <= 1.0))
+    return field("background_gain", c.background_gain, "0 < gain <= 1");
+  if (!std::isfinite(c.downlink_detect_sigma) || c.downlink_detect_sigma < 0.0)
+    return field("downlink_detect_sigma", c.downlink_detect_sigma, "a finite number >= 0");
+  return "";
+}
+
+Status make_layout(const Config& c, int mode, double ux, double uy, double dx, double dy, Layout& out) noexcept {
+  mode1_layout(out);
+  if (mode < 1 || mode > 3) return Status::BadMode;
+  if (mode == 1) return Status::Ok;
+  if (!std::isfinite(ux) || !std::isfinite(uy)) return Status::BadInput;
+  if (mode == 3 && (!std::isfinite(dx) || !std::isfinite(dy))) return Status::BadInput;
+  Layout l;
+  l.mode = mode;
+  l.x0.fill(-1);
+  l.y0.fill(-1);
+  if (mode == 2) {
+    // An odd n x n array whose centre window is centred on the rounded reference (section 3.4), moved as a
+    // whole if it would leave the array, so that it stays contiguous.
+    const int n = c.mode2_size, span = kWindowSide * n;
+    const auto block = [&](double r) {
+      const double centre = std::floor(std::clamp(r, -1e6, 1e6) + 0.5);
+      const double origin = centre - kWindowSide / 2 - kWindowSide * (n - 1) / 2;
+      return static_cast<int32_t>(std::clamp(origin, 0.0, static_cast<double>(kSide - span)));
+    };
+    const int32_t bx = block(ux), by = block(uy);
+    for (int r = 0; r < n; ++r)
+      for (int q = 0; q < n; ++q) {
+        l.x0[r * n + q] = bx + kWindowSide * q;
+        l.y0[r * n + q] = by + kWindowSide * r;
+      }
+  } else {
+    l.x0[0] = centred_origin(ux);
+    l.y0[0] = centred_origin(uy);
+    l.x0[1] = centred_origin(dx);
+    l.y0[1] = centred_origin(dy);
+    // Optional background windows: mode 1 grid cells at least 16 px (centre to centre, per axis) from both
+    // spots, taken in a strided order (29 is prime to 64) so that they spread over the array.
+    Layout grid;
+    mode1_layout(grid);
+    int placed = 0;
+    for (int i = 0; i < kWindows && placed < c.mode3_background_windows; ++i) {
+      const int k = (29 * i) % kWindows;
+      const double cx = grid.x0[k] + 2.0, cy = grid.y0[k] + 2.0;
+      const bool near_up = std::fabs(cx - ux) < 16.0 && std::fabs(cy - uy) < 16.0;
+      const bool near_down = std::fabs(cx - dx) < 16.0 && std::fabs(cy - dy) < 16.0;
+      if (near_up || near_down) continue;
+      l.x0[2 + placed] = grid.x0[k];
+      l.y0[2 + placed] = grid.y0[k];
+      ++placed;
+    }
+  }
+  out = l;
+  return Status::Ok;
+}
+
+Processor::Processor(const Config& c) : c_(c) {
+  const std::string err = check(c_);
+  if (!err.empty()) throw std::invalid_argument(err);
+  detect_[0] = make_curve(c_.pfa, 16);
+  release_[0] = c_.schmitt ? make_curve(c_.schmitt_release_pfa, 16) : detect_[0];
+  if (c_.track_window == 2) {
+    detect_[1] = make_curve(c_.pfa, 4);
+    release_[1] = c_.schmitt ? make_curve(c_.schmitt_release_pfa, 4) : detect_[1];
+  } else {
+    detect_[1] = detect_[0];
+    release_[1] = release_[0];
+  }
+  reset();
+}
+
+Processor::ThresholdCurve Processor::make_curve(double pfa, int npix) const {
+  ThresholdCurve t;
+  t.floor = c_.min_threshold;
+  switch (c_.threshold) {
+    case ThresholdMethod::Gaussian: t.slope = threshold_gaussian(pfa, 1.0, npix, c_.statistic); break;
+    case ThresholdMethod::ChiSquare:
+    case ThresholdMethod::ExactPoisson: t.slope = threshold_chi_square(pfa, 1.0, npix, c_.statistic); break;
+  }
+  if (c_.threshold == ThresholdMethod::ExactPoisson) {
+    for (int i = 0; i < kTablePoints; ++i) {
+      const double mu = kTableMuMin * std::exp2(kTableStep * i);
+      t.log_mu.push_back(std::log(mu));
+      t.ratio.push_back(threshold_exact(pfa, mu, npix, c_.statistic) / mu);
+    }
+  }
+  return t;
+}
+
+double Processor::lookup(const ThresholdCurve& t, double mu) noexcept {
+  if (!(mu > 0.0)) return t.floor;
+  double g;
+  if (t.ratio.empty()) {
+    g = t.slope * mu;
+  } else {
+    const double lm = std::log(mu);
+    const size_t n = t.ratio.size();
+    if (lm <= t.log_mu.front()) {
+      g = t.ratio.front() * std::exp(t.log_mu.front());  // hold gamma below the table
+    } else if (lm >= t.log_mu.back()) {
+      const double mu_max = std::exp(t.log_mu.back());
+      g = mu * (t.slope + (t.ratio.back() - t.slope) * mu_max / mu);
+    } else {
+      const double pos = (lm - t.log_mu.front()) / (t.log_mu[1] - t.log_mu[0]);
+      const size_t i = std::min(static_cast<size_t>(pos), n - 2);
+      const double f = pos - static_cast<double>(i);
+      g = mu * (t.ratio[i] + f * (t.ratio[i + 1] - t.ratio[i]));
+    }
+  }
+  return std::max(g, t.floor);
+}
+
+void Processor::reset() noexcept {
+  background_ = c_.background_init >= 0.0 ? c_.background_init : -1.0;
+  history_ = 0;
+  frames_ = 0;
+  schmitt_state_ = false;
+}
+
+Status Processor::process(int mode, const int32_t* x0, const int32_t* y0, const double* U, const double* V,
+                          const double* S, FrameResult& out) noexcept {
+  out = FrameResult{};
+  out.mode = mode;
+  out.uplink_x = out.uplink_y = kNaN;
+  out.downlink_x = out.downlink_y = kNaN;
+  if (mode < 1 || mode > 3) return Status::BadMode;
+  for (int k = 0; k < kWindows; ++k)
+    if (x0[k] >= 0 && (x0[k] > kMaxWindowOrigin || y0[k] < 0 || y0[k] > kMaxWindowOrigin)) return Status::BadLayout;
+
+  // Per-window sums: eq 22's Z, eq 23's first moments of W, and S (and its moments for the downlink).
+  double sx_s[kWindows], sy_s[kWindows];
+  for (int k = 0; k < kWindows; ++k) {
+    WindowResult& w = out.window[k];
+    w.role = window_role(mode, k, x0[k]);
+    sx_s[k] = sy_s[k] = 0.0;
+    if (w.role == WindowRole::Off) continue;
+    // 2 x 2 tracking windows (section 5): the central 2 x 2 pixels of the 4 x 4 readout, in mode 3.
+    const bool small = mode == 3 && c_.track_window == 2 && (w.role == WindowRole::Uplink || w.role == WindowRole::Downlink);
+    const int a = small ? 1 : 0, b = small ? 3 : kWindowSide;
+    w.npix = (b - a) * (b - a);
+    double z = 0.0, zx = 0.0, zy = 0.0, s = 0.0, sx = 0.0, sy = 0.0;
+    for (int i = a; i < b; ++i)
+      for (int j = a; j < b; ++j) {
+        const int o = kWindowPixels * k + kWindowSide * i + j;
+        const double wij = pixel_statistic(U[o], V[o], S[o], c_.statistic);
+        z += wij;
+        zx += (j + 0.5) * wij;  // eq 23: pixel centres at +0.5 in window coordinates
+        zy += (i + 0.5) * wij;
+        s += S[o];
+        sx += (j + 0.5) * S[o];
+        sy += (i + 0.5) * S[o];
+      }
+    if (!std::isfinite(z) || !std::isfinite(s)) return Status::BadInput;
+    w.Z = z;
+    w.sum_S = s;
+    const double centre = 0.5 * (a + b);
+    // eq 23 normalised by Z (DESIGN); a window with Z <= 0 has no centroid and reports its centre.
+    w.x = x0[k] + (z > 0.0 ? zx / z : centre);
+    w.y = y0[k] + (z > 0.0 ? zy / z : centre);
+    sx_s[k] = sx;
+    sy_s[k] = sy;
+  }
+
+  // Background for the thresholds: the running estimate, or on the first frame the median over the
+  // windows that may be signal-free.
+  double scratch[kWindows];
+  if (background_ < 0.0) {
+    int n = 0;
+    for (int k = 0; k < kWindows; ++k) {
+      const WindowResult& w = out.window[k];
+      const bool usable = mode == 3 ? w.role == WindowRole::Background : w.role == WindowRole::Uplink;
+      if (usable) scratch[n++] = w.sum_S / w.npix;
+    }
+    if (n > 0) background_ = median_inplace(scratch, n);
+  }
+  const double mu = std::max(background_, 0.0);
+  out.background = mu;
+  out.threshold = threshold(mu, 16);
+
+  // eq 22 per window.
+  for (int k = 0; k < kWindows; ++k) {
+    WindowResult& w = out.window[k];
+    if (w.role == WindowRole::Off) continue;
+    const double mu_k = c_.background_mode == BackgroundMode::Local ? w.sum_S / w.npix : mu;
+    w.gamma = threshold(mu_k, w.npix);
+    w.valid = w.role == WindowRole::Uplink && w.Z >= w.gamma;
+  }
+
+  // Combination over windows (section 3.4).
+  int kstar = -1;
+  for (int k = 0; k < kWindows; ++k) {
+    const WindowResult& w = out.window[k];
+    if (w.role != WindowRole::Uplink) continue;
+    if (kstar < 0 || w.Z > out.window[kstar].Z) kstar = k;  // eq 30; ties go to the lowest index
+    if (mode == 3) break;  // mode 3 has one uplink window
+  }
+  out.k_star = kstar;
+  if (kstar >= 0) {
+    const WindowResult& ws = out.window[kstar];
+    out.uplink_x = ws.x;  // eq 31: x0 is the offset delta(k*) of the window
+    out.uplink_y = ws.y;
+    if (mode == 2) {
+      // eq 32: valid if any window is; eq 33 as a weighted mean of the valid windows' centroids.
+      double sw = 0.0, swx = 0.0, swy = 0.0;
+      for (int k = 0; k < kWindows; ++k) {
+        const WindowResult& w = out.window[k];
+        if (!w.valid) continue;
+        const double wt = c_.mode2_weighting == Mode2Weighting::Z ? w.Z : 1.0;
+        sw += wt;
+        swx += wt * w.x;
+        swy += wt * w.y;
+      }
+      out.uplink_valid_raw = sw > 0.0;
+      if (sw > 0.0) {
+        out.uplink_x = swx / sw;
+        out.uplink_y = swy / sw;
+      }
+    } else {
+      out.uplink_valid_raw = ws.valid;  // eq 30 (mode 1) or the one uplink window (mode 3)
+    }
+  }
+
+  // Consistency checks of section 3.1: the optional Schmitt trigger on Z(k*), then the AND of the last
+  // and_samples frames.
+  bool flag = out.uplink_valid_raw;
+  if (c_.schmitt) {
+    if (kstar >= 0) {
+      const WindowResult& ws = out.window[kstar];
+      const double mu_k = c_.background_mode == BackgroundMode::Local ? ws.sum_S / ws.npix : mu;
+      const double release = release_threshold(mu_k, ws.npix);
+      // In mode 2 any valid window sets the trigger, as eq 32; it holds while Z(k*) stays above release.
+      schmitt_state_ = schmitt_state_ ? ws.Z >= release || out.uplink_valid_raw : out.uplink_valid_raw;
+    } else {
+      schmitt_state_ = false;
+    }
+    flag = schmitt_state_;
+  }
+  history_ = (history_ << 1) | (flag ? 1u : 0u);
+  frames_ = std::min(frames_ + 1, 32);
+  const uint32_t mask = (c_.and_samples >= 32) ? 0xFFFFFFFFu : ((1u << c_.and_samples) - 1u);
+  out.uplink_valid = frames_ >= c_.and_samples && (history_ & mask) == mask;
+
+  // Downlink centroid from S (section 3.2), mode 3.
+  if (mode == 3 && out.window[1].role == WindowRole::Downlink) {
+    const WindowResult& w = out.window[1];
+    const int a = w.npix == 4 ? 1 : 0;
+    const double b = c_.downlink_subtract_background ? mu : 0.0;
+    // Sum over the pixels of (j + 0.5)(S - b) = sum (j + 0.5) S - b sum (j + 0.5).
+    double pos_sum = 0.0;
+    const int side = w.npix == 4 ? 2 : kWindowSide;
+    for (int j = a; j < a + side; ++j) pos_sum += (j + 0.5) * side;
+    const double mass = w.sum_S - b * w.npix;
+    const double centre = a + 0.5 * side;
+    out.downlink_x = x0[1] + (mass > 0.0 ? (sx_s[1] - b * pos_sum) / mass : centre);
+    out.downlink_y = y0[1] + (mass > 0.0 ? (sy_s[1] - b * pos_sum) / mass : centre);
+    const double excess = w.sum_S - mu * w.npix;
+    out.downlink_valid = excess > 0.0 && excess >= c_.downlink_detect_sigma * std::sqrt(mu * w.npix);
+  }
+
+  // Background estimate from the S of windows without signal (section 3.1's uniform background): median
+  // over the windows not flagged this frame, smoothed over frames. Mode 3 uses only its background windows
+  // and otherwise holds the estimate.
+  int n = 0;
+  for (int k = 0; k < kWindows; ++k) {
+    const WindowResult& w = out.window[k];
+    const bool usable = mode == 3 ? w.role == WindowRole::Background : (w.role == WindowRole::Uplink && !w.valid);
+    if (usable) scratch[n++] = w.sum_S / w.npix;
+  }
+  if (n > 0) {
+    const double m = median_inplace(scratch, n);
+    background_ = background_ < 0.0 ? m : background_ + c_.background_gain * (m - background_);
+  }
+  return Status::Ok;
+}
+
+}  // namespace pysim::processing

@@ -1,0 +1,99 @@
+// The Poisson sampler and the counter-based streams.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <vector>
+
+#include "pysim/detector/random.hpp"
+
+using namespace pysim::detector;
+
+TEST(DetectorRandom, LogFactorialMatchesLgamma) {
+  for (uint64_t k : {0ull, 1ull, 5ull, 9ull, 10ull, 11ull, 50ull, 1000ull, 123456ull})
+    EXPECT_NEAR(log_factorial(k), std::lgamma(static_cast<double>(k) + 1.0), 1e-12 * std::max(1.0, std::lgamma(k + 1.0)));
+}
+
+TEST(DetectorRandom, StreamsAreReproducibleAndDistinct) {
+  Stream a(stream_key(7, 3, 100)), b(stream_key(7, 3, 100)), c(stream_key(7, 3, 101)), d(stream_key(8, 3, 100));
+  int same_c = 0, same_d = 0;
+  for (int i = 0; i < 1000; ++i) {
+    const uint64_t x = a.next();
+    EXPECT_EQ(x, b.next());
+    same_c += x == c.next();
+    same_d += x == d.next();
+  }
+  EXPECT_EQ(same_c, 0);
+  EXPECT_EQ(same_d, 0);
+  // Uniforms lie in [0, 1) and average 1/2 (5 standard errors).
+  Stream u(1);
+  double s = 0;
+  const int n = 200000;
+  for (int i = 0; i < n; ++i) {
+    const double x = u.uniform();
+    ASSERT_GE(x, 0.0);
+    ASSERT_LT(x, 1.0);
+    s += x;
+  }
+  EXPECT_NEAR(s / n, 0.5, 5 * std::sqrt(1.0 / 12.0 / n));
+}
+
+TEST(DetectorRandom, PoissonMassFunctionChiSquareFit) {
+  // Goodness of fit against the exact Poisson mass function, on both sides of the method switch at 10.
+  for (double mean : {0.05, 0.7, 3.0, 9.99, 10.0, 14.5, 60.0, 700.0}) {
+    Stream g(stream_key(42, static_cast<uint64_t>(mean * 1000), 0));
+    const int n = 200000;
+    const int kmax = static_cast<int>(mean + 12 * std::sqrt(mean) + 20);
+    std::vector<double> count(kmax + 1, 0.0);
+    double s1 = 0;
+    for (int i = 0; i < n; ++i) {
+      const double k = static_cast<double>(poisson(g, mean));
+      if (k <= kmax) count[static_cast<int>(k)] += 1;
+      s1 += k;
+    }
+    // Pearson chi-square over bins with expected >= 20 (the rest pooled into both tails).
+    double chi2 = 0, lo_e = 0, lo_o = 0, hi_e = 0, hi_o = 0;
+    int dof = -1;
+    const int mode = static_cast<int>(mean);
+    for (int k = 0; k <= kmax; ++k) {
+      const double e = n * std::exp(-mean + k * std::log(mean) - std::lgamma(k + 1.0));
+      if (e >= 20) {
+        chi2 += (count[k] - e) * (count[k] - e) / e;
+        ++dof;
+      } else if (k < mode) {
+        lo_e += e;
+        lo_o += count[k];
+      } else {
+        hi_e += e;
+        hi_o += count[k];
+      }
+    }
+    for (auto [o, e] : {std::pair{lo_o, lo_e}, std::pair{hi_o, hi_e}})
+      if (e >= 5) {
+        chi2 += (o - e) * (o - e) / e;
+        ++dof;
+      }
+    ASSERT_GE(dof, 1);
+    // P(chi2_dof > dof + 6 sqrt(2 dof) + 10) is below 1e-6 for every dof here.
+    EXPECT_LT(chi2, dof + 6 * std::sqrt(2.0 * dof) + 10) << "mean " << mean << " dof " << dof;
+    EXPECT_NEAR(s1 / n, mean, 5 * std::sqrt(mean / n)) << mean;
+  }
+}
+
+TEST(DetectorRandom, PoissonLargeMeansMoments) {
+  for (double mean : {1e4, 2.5e6}) {
+    Stream g(99);
+    const int n = 100000;
+    double s1 = 0, s2 = 0;
+    for (int i = 0; i < n; ++i) {
+      const double k = static_cast<double>(poisson(g, mean));
+      s1 += k;
+      s2 += k * k;
+    }
+    const double m = s1 / n, v = s2 / n - m * m;
+    EXPECT_NEAR(m, mean, 5 * std::sqrt(mean / n));
+    EXPECT_NEAR(v, mean, 5 * mean * std::sqrt(2.0 / n));
+  }
+  Stream g(1);
+  EXPECT_EQ(poisson(g, 0.0), 0u);
+  EXPECT_EQ(poisson(g, -1.0), 0u);
+}
