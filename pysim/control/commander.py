@@ -10,10 +10,11 @@ Modes:
 3. When the profiled reference reaches the target: one uplink window, the downlink laser goes on, the
    FSM loop closes on the first downlink centroid, and the point-ahead reference is profiled in.
 
-Beyond the paper: in modes 2 and 3 an invalid frame holds the loops (controllers, references) where
-they are; if the uplink stays invalid for ``loss_timeout_s`` the commander returns to mode 1, turns the
-laser off and starts a new spiral from where the spot was last seen (the held uplink loop keeps the
-platform where it was tracking the spot, and the spiral offsets are added to that).
+Beyond the paper: in modes 2 and 3 a frame without a valid uplink holds the references and coasts the
+loops (``uplink_update`` False: the flight software feeds them zero error); if the uplink stays invalid
+for ``loss_timeout_s`` the commander returns to mode 1, turns the laser off and starts a new spiral from
+where the spot was last seen (the coasted uplink loop's output is then held, which keeps the platform
+where it was tracking the spot, and the spiral offsets are added to that).
 
 The commander knows nothing of plants, filters' internals or the processing: it reads the processing's
 flags and centroids and returns the mode, the references, the spiral offset and which loops are closed.
@@ -66,7 +67,7 @@ class CommanderOutput:
     uplink_closed, downlink_closed : bool
         Whether the loop is closed.
     uplink_update, downlink_update : bool
-        Whether the loop should take this frame's measurement (False holds the controller).
+        Whether the loop should take this frame's measurement (False: coast on zero error).
     laser_on : bool
     """
 

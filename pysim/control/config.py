@@ -122,6 +122,9 @@ class UplinkLoopConfig:
                               "0.04 Hz; design)", lo_open=True)
     boost_ratio: float = _f(100.0, "-", 1.0, 1e6,
                             "low-frequency gain of the lag-lead (its pole at boost_zero_hz/boost_ratio)")
+    fsm_notch: bool = _f(True, "-", doc="notch the torque at the FSM resonance (as sampled at the frame rate) so "
+                         "that the platform's motion does not ring the mirror (design)", kind="bool")
+    fsm_notch_damping: float = _f(0.5, "-", 0.05, 2.0, "damping ratio of that notch's poles")
     latency_steps: int = _f(1, "steps", 0, None,
                             "delay from the end of a frame to the torque change, for the loop analysis "
                             "(DESIGN.md: the processing sees a frame one step after it completes)",
@@ -152,9 +155,12 @@ class DownlinkLoopConfig:
 class SpiralConfig:
     """Spiral search in detector space (paper eqs 26-29) and its command-path filters (eqs 24-25)."""
 
-    speed_px_per_s: float = _f(30.0, "px/s", 0.0, None, "path speed s_max (eq. 29; design)", lo_open=True)
-    separation_px: float = _f(8.0, "px", 0.0, None, "separation g of consecutive loops (eq. 28; design)",
-                              lo_open=True)
+    speed_px_per_s: float = _f(50.0, "px/s", 0.0, None,
+                               "path speed s_max (eq. 29; design: a 4 px window is crossed in 8 frames, enough "
+                               "for the 3-frame AND)", lo_open=True)
+    separation_px: float = _f(32.0, "px", 0.0, None,
+                              "separation g of consecutive loops (eq. 28; design: two periods of the 16 px mode 1 "
+                              "grid, so about four loops cross the array)", lo_open=True)
     filter_pole_hz: float = _f(10.0, "Hz", 0.0, None,
                                "double pole added to the inverse of eqs 24-25 (paper: near 10 Hz)",
                                lo_open=True)

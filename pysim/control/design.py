@@ -276,7 +276,7 @@ def uplink_plant_continuous(J: float, k_umb: float, damping: float, pole_hz: flo
 
 def uplink_controller(J: float, k_umb: float, damping: float, pole_hz: float, position_bw_hz: float,
                       K_OS: float, cfg, frame_dt: float, steps_per_frame: int,
-                      name: str = "uplink") -> DiscreteFilter:
+                      name: str = "uplink", fsm_modes=None) -> DiscreteFilter:
     """Uplink loop compensator (torque per pixel of error) for one axis.
 
     ``C(s) = K (s - z_lead)/(s - p_lead) * (s + w_b)/(s + w_b/beta)``: a phase lead centred on the
@@ -284,6 +284,11 @@ def uplink_controller(J: float, k_umb: float, damping: float, pole_hz: float, po
     0.04 Hz where the basebody disturbance has its power.  ``K`` puts the crossover of the continuous
     design model ``C P exp(-s tau)`` at ``crossover_hz``, with ``tau`` the frame's integration delay
     ``(N - 1) h / 2``, the latency and the frame hold ``N h / 2``.
+
+    ``fsm_modes`` (``(J_f, b_f, k_f)`` per FSM axis), when given, adds a notch at each FSM resonance as
+    sampled at the frame rate (:func:`_sampled_notch`): the torque sequence then carries nothing there,
+    so the platform accelerations it causes (the lead's gain on the centroid noise) do not ring the
+    lightly damped mirror, which the downlink loop cannot damp at the frame rate.
     """
     w_c = TWO_PI * cfg.crossover_hz
     zl, pl = _lead(w_c, cfg.lead_ratio)
@@ -291,10 +296,20 @@ def uplink_controller(J: float, k_umb: float, damping: float, pole_hz: float, po
     zeros = [zl, -w_b]
     poles = [pl, -w_b / cfg.boost_ratio]
     P = uplink_plant_continuous(J, k_umb, damping, pole_hz, position_bw_hz, K_OS)
-    tau = _frame_delay(frame_dt, steps_per_frame, cfg.latency_steps)
-    unit = DiscreteFilter(zeros, poles, 1.0, frame_dt, prewarp_hz=cfg.crossover_hz, name=name)
+    notches = []
+    for i, (Jf, bf, kf) in enumerate(fsm_modes or ()):
+        f_n = math.sqrt(kf / Jf) / TWO_PI
+        if any(abs(f_n / g - 1.0) < 0.01 for g in (math.sqrt(q[2] / q[0]) / TWO_PI for q in (fsm_modes or ())[:i])):
+            continue  # one notch for equal FSM axes
+        n = _sampled_notch(Jf, bf, kf, frame_dt, cfg.fsm_notch_damping, 2.0 * cfg.crossover_hz,
+                           f"{name} fsm{i + 1}")
+        if n is not None:
+            notches.append(n)
+    unit = DiscreteFilter.cascade([DiscreteFilter(zeros, poles, 1.0, frame_dt, prewarp_hz=cfg.crossover_hz,
+                                                  name=name)] + notches, name=name)
     mag = abs(unit.freqresp_c(cfg.crossover_hz) * P(cfg.crossover_hz))
-    return DiscreteFilter(zeros, poles, 1.0 / mag, frame_dt, prewarp_hz=cfg.crossover_hz, name=name)
+    main = DiscreteFilter(zeros, poles, 1.0 / mag, frame_dt, prewarp_hz=cfg.crossover_hz, name=name)
+    return DiscreteFilter.cascade([main] + notches, name=name) if notches else main
 
 
 def _frame_delay(frame_dt: float, N: int, latency: int) -> float:
@@ -571,9 +586,11 @@ def design_controllers(config: ControlConfig, h: float, steps_per_frame: int) ->
     uplink, spiral = [], []
     for axis, j, sign in (("pitch", 0, 1.0), ("yaw", 2, -1.0)):
         J, k_umb, c = pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], lc.damping_rotation[j]
+        fsm_modes = (list(zip(pm.fsm_inertia, pm.fsm_damping, pm.fsm_stiffness)) if config.uplink.fsm_notch
+                     else None)
         uplink.append(uplink_controller(J, k_umb, c, lc.damping_pole_hz, lc.position_bandwidth_hz,
                                         pm.optical_gain, config.uplink, frame_dt, steps_per_frame,
-                                        name=f"uplink {axis}"))
+                                        name=f"uplink {axis}", fsm_modes=fsm_modes))
         k_eff = k_umb + c * TWO_PI * lc.position_bandwidth_hz
         spiral.append(spiral_filter(J, c, k_eff, pm.optical_gain, sign, config.spiral.filter_pole_hz, frame_dt,
                                     name=f"spiral {axis}"))

@@ -226,6 +226,7 @@ class FlightSoftware:
         if callable(getattr(self.processing, "reset", None)):
             self.processing.reset()
         self._tau_loop = [0.0, 0.0]  # uplink loop pitch, yaw [N m]
+        self._downlink_active = False
         self._tau_spiral = [0.0, 0.0]  # spiral filters pitch, yaw [N m]
         c = self.commands
         c.voicecoil_f[:] = 0.0
@@ -306,22 +307,36 @@ class FlightSoftware:
         # Open-loop command path: y_pcd drives pitch (eq. 24), x_pcd drives yaw (eq. 25, sign in the filter).
         self._tau_spiral[0] = d.spiral[0].step(float(co.spiral_offset[1]))
         self._tau_spiral[1] = d.spiral[1].step(float(co.spiral_offset[0]))
-        # Uplink loop: pitch from the y error, yaw from the x error; held when not updated.
-        if co.uplink_closed and co.uplink_update:
-            self._tau_loop[0] = d.uplink_sign[0] * d.uplink[0].step(float(co.uplink_ref[1] - up_cen[1]))
-            self._tau_loop[1] = d.uplink_sign[1] * d.uplink[1].step(float(co.uplink_ref[0] - up_cen[0]))
+        # Uplink loop: pitch from the y error, yaw from the x error.  A frame without a valid centroid
+        # coasts the loop (zero error): the lead's transient decays and the low-frequency part keeps the
+        # platform where it was; freezing the whole output instead would hold a transient torque, which
+        # the soft isolator integrates into a drift of tau / c.  In mode 1 (after a loss of signal) the
+        # coasted output is held.
+        if co.uplink_closed:
+            if co.uplink_update:
+                e_y, e_x = float(co.uplink_ref[1] - up_cen[1]), float(co.uplink_ref[0] - up_cen[0])
+            else:
+                e_y = e_x = 0.0
+            self._tau_loop[0] = d.uplink_sign[0] * d.uplink[0].step(e_y)
+            self._tau_loop[1] = d.uplink_sign[1] * d.uplink[1].step(e_x)
         self._buf[self._i_tp] = self._tau_spiral[0] + self._tau_loop[0]
         self._buf[self._i_ty] = self._tau_spiral[1] + self._tau_loop[1]
-        # Downlink loop in FSM-angle space.
+        # Downlink loop in FSM-angle space; coasts on frames without a downlink centroid, and is reset
+        # (torques zero) whenever it is open.
         if co.downlink_closed:
             if co.downlink_update:
                 e = self._G_fsm_inv @ (co.downlink_ref - dn_cen)
-                c.fsm_tau[0] = d.downlink[0].step(float(e[0]))
-                c.fsm_tau[1] = d.downlink[1].step(float(e[1]))
-        elif c.fsm_tau[0] != 0.0 or c.fsm_tau[1] != 0.0 or d.downlink[0].y != 0.0:
+                e0, e1 = float(e[0]), float(e[1])
+            else:
+                e0 = e1 = 0.0
+            c.fsm_tau[0] = d.downlink[0].step(e0)
+            c.fsm_tau[1] = d.downlink[1].step(e1)
+            self._downlink_active = True
+        elif self._downlink_active:
             for f in d.downlink:
                 f.reset()
             c.fsm_tau[:] = 0.0
+            self._downlink_active = False
         # Outputs for the recorder.
         c.mode = co.mode
         c.downlink_on = co.laser_on

@@ -53,10 +53,9 @@ def test_margins_detect_an_unstable_gain(designs):
     loop = _loops(designs)["uplink pitch"]
     gm = loop.margins().gain_margin_db
     ctrl = loop.controllers[0]
-    z, p, k = ctrl.zpk_c
     from pysim.control.filters import DiscreteFilter
 
-    hot = DiscreteFilter(z, p, k * 10 ** ((gm + 6.0) / 20), ctrl.dt, prewarp_hz=ctrl.prewarp_hz)
+    hot = DiscreteFilter.cascade([DiscreteFilter([], [], 10 ** ((gm + 6.0) / 20), ctrl.dt), ctrl])
     bad = dataclasses.replace(loop, controllers=[hot])
     assert not bad.is_stable()
 
@@ -226,3 +225,32 @@ def test_downlink_design_holds_for_stiff_fsms(f_n, zeta):
     assert loop.is_stable()
     assert m.gain_margin_db >= GM_MIN_DB and m.phase_margin_deg >= PM_MIN_DEG, m
     assert m.crossover_hz[0] == pytest.approx(3.0, rel=0.05)
+
+
+def test_uplink_torque_has_a_null_at_the_fsm_resonance(designs):
+    """The uplink compensator's notch: at the FSM's sampled resonance its gain, relative to the same design
+    without it, is the notch's depth (zeros at the sampled FSM poles, poles at radius exp(-zeta_p theta)
+    on the same angle, from the z-plane geometry) within 10 %, so the platform does not ring the mirror."""
+    cfg = ControlConfig()
+    plain_cfg = dataclasses.replace(cfg, uplink=dataclasses.replace(cfg.uplink, fsm_notch=False))
+    plain = design_controllers(plain_cfg, H, SPF)
+    pm = cfg.plant
+    T = H * SPF
+    p = np.roots([pm.fsm_inertia[0], pm.fsm_damping[0], pm.fsm_stiffness[0]])[0]
+    zr = np.exp(p * T)
+    theta = abs(np.angle(zr))
+    zp = math.exp(-cfg.uplink.fsm_notch_damping * theta) * np.exp(1j * theta)
+
+    def notch(f):
+        z = np.exp(2j * np.pi * f * T)
+        return abs((z - zr) * (z - np.conj(zr)) / ((z - zp) * (z - np.conj(zp))))
+
+    f_a = theta / (2 * np.pi * T)
+    depth = notch(f_a) / notch(3.0)  # the design re-normalises its gain at the 3 Hz crossover
+    assert depth < 0.2  # at least 14 dB
+    for i in range(2):
+        ratio = abs(designs.uplink[i].freqresp_d(f_a) / plain.uplink[i].freqresp_d(f_a))
+        assert ratio == pytest.approx(depth, rel=0.1)
+        # Near crossover the notch leaves the design alone (gain re-normalised, phase within 10 deg).
+        r3 = designs.uplink[i].freqresp_d(3.0) / plain.uplink[i].freqresp_d(3.0)
+        assert abs(np.degrees(np.angle(r3))) < 10.0
