@@ -115,7 +115,7 @@ class UplinkLoopConfig:
     """Uplink (platform pitch/yaw) loop on the focal-plane error (paper sec. 3.3)."""
 
     crossover_hz: float = _f(3.0, "Hz", 0.0, None, "open-loop crossover (paper: 3 Hz)", lo_open=True)
-    lead_ratio: float = _f(16.0, "-", 1.0, 100.0,
+    lead_ratio: float = _f(25.0, "-", 1.0, 100.0,
                            "pole/zero ratio of the phase lead centred on the crossover (design)")
     boost_zero_hz: float = _f(0.3, "Hz", 0.0, None,
                               "zero of the lag-lead adding gain around 0.04 Hz (paper: extra gain near "

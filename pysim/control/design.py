@@ -202,6 +202,15 @@ class SampledLoop:
     def is_stable(self) -> bool:
         return bool(np.all(np.abs(self.closed_loop_poles()) < 1.0))
 
+    def noise_bandwidth_hz(self, n: int = 20000) -> float:
+        """One-sided noise-equivalent bandwidth of the closed loop from measurement noise to output,
+        ``integral_0^Nyquist |L / (1 + L)|^2 df`` [Hz]: white measurement noise of one-sided PSD ``S``
+        gives an output variance ``S`` times this (section 4's ``sqrt(PSD x bandwidth)``)."""
+        f = np.linspace(0.0, self.nyquist_hz, n + 1)[1:]
+        L = self.open_loop(f)
+        T2 = np.abs(L / (1.0 + L)) ** 2
+        return float(np.trapezoid(T2, f))
+
 
 # ------------------------------------------------------------------------------------ controllers
 def local_axis_controller(damping: float, pole_hz: float, position_bw_hz: float, dt: float,
@@ -598,3 +607,52 @@ def design_controllers(config: ControlConfig, h: float, steps_per_frame: int) ->
                                     frame_dt, name=f"downlink fsm {i + 1}") for i in range(2)]
     return Designs(config, h, steps_per_frame, local, gimbal_pi, gimbal_kd, uplink, (1.0, -1.0), downlink, spiral)
 
+
+
+def margins_report(config: ControlConfig | None = None, h: float = 1e-3, steps_per_frame: int = 10,
+                   full_plant: bool = True) -> str:
+    """Markdown table of every loop's crossover and margins (docs/control.md is made with it).
+
+    Parameters
+    ----------
+    config : ControlConfig, optional
+        Default: ``ControlConfig()``.
+    h, steps_per_frame : float, int
+        Rates.
+    full_plant : bool
+        Also analyse the loops on ``pysim._core``'s linearisation when it is built.
+    """
+    config = config or ControlConfig()
+    d = design_controllers(config, h, steps_per_frame)
+    loops = [("design model", lp) for lp in d.all_loops()]
+    if full_plant:
+        try:
+            from .flight import FlightSoftware
+            from .linear_plant import core_linearization, full_plant_loops
+
+            lin = core_linearization()
+            from .. import _core
+
+            plant = _core.transceiver.Plant(_core.transceiver.PlantParams())
+
+            class _Idle:
+                def layout(self, mode, u, dn):
+                    return np.full(64, -1, np.int32), np.full(64, -1, np.int32)
+
+                def process(self, *args):  # pragma: no cover - never called
+                    raise AssertionError
+
+            fsw = FlightSoftware(config, np.asarray(plant.K_pose()), np.asarray(plant.K_vcf()), h, steps_per_frame,
+                                 _Idle())
+            loops += [("pysim._core linearisation", lp) for lp in full_plant_loops(fsw, lin)]
+        except ImportError:
+            pass
+    rows = ["| plant | loop | rate [Hz] | crossover [Hz] | gain margin [dB] | lower gain margin [dB] | "
+            "phase margin [deg] | closed loop stable |", "|---|---|---|---|---|---|---|---|"]
+    for where, lp in loops:
+        m = lp.margins(n=4000)
+        fc = ", ".join(f"{f:.3g}" for f in m.crossover_hz)
+        rows.append(f"| {where} | {lp.name.replace('full plant: ', '')} | {1 / lp.dt:g} | {fc} | "
+                    f"{m.gain_margin_db:.1f} | {m.lower_gain_margin_db:.1f} | {m.phase_margin_deg:.1f} | "
+                    f"{'yes' if lp.is_stable() else 'NO'} |")
+    return "\n".join(rows)

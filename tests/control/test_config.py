@@ -36,9 +36,10 @@ def test_bad_values_name_the_field(section, key, value, expect):
 
 def test_rate_dependent_checks():
     cfg = ControlConfig()
-    with pytest.raises(ValueError, match=r"control.uplink.crossover_hz = 3.0 \(its lead pole .* = 12 Hz\): "
+    pole = cfg.uplink.crossover_hz * cfg.uplink.lead_ratio ** 0.5
+    with pytest.raises(ValueError, match=rf"control.uplink.crossover_hz = 3.0 \(its lead pole .* = {pole:g} Hz\): "
                                          r"expected below half the Nyquist frequency of the frame rate, 2.5 Hz"):
-        validate(cfg, h=1e-3, steps_per_frame=100)  # 10 Hz frames: the 12 Hz lead pole is beyond
+        validate(cfg, h=1e-3, steps_per_frame=100)  # 10 Hz frames: the lead pole is beyond
     with pytest.raises(ValueError, match="steps_per_frame = 0"):
         validate(cfg, h=1e-3, steps_per_frame=0)
     with pytest.raises(ValueError, match="h = -0.001"):

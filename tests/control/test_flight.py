@@ -3,6 +3,7 @@ and closed-loop runs on the toy plant (tests/control/conftest.py): acquisition t
 loss-of-signal fallback, noise propagation against the lifted-loop prediction, and repeatability."""
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -133,8 +134,14 @@ def test_uplink_noise_propagation_matches_the_design(closed_loop):
         rel_se = math.sqrt(2 * np.sum(rho ** 2) / n)
         var_meas = np.var(err[:, col])
         assert abs(var_meas / var_pred - 1) < 4 * rel_se, (axis, var_meas, var_pred, rel_se)
-    # And it is the loop, not luck: the noise-equivalent bandwidth makes it about sqrt(S * B).
-    assert 0.3 < np.sqrt(var_pred) * 8 < 1.0  # urad, vs the paper's 0.437 from 5 Hz
+        # The frequency-domain noise bandwidth says the same: var = (sigma^2 / (f_s / 2)) * B.
+        loop = {lp.name: lp for lp in designs.uplink_loops()}[f"uplink {axis}"]
+        lat0 = dataclasses.replace(loop, plant=lift_to_frame(*_platform_axis_fast(
+            designs.config.plant.platform_inertia[0 if axis == "pitch" else 2],
+            designs.config.plant.umbilical_rot_stiffness[0 if axis == "pitch" else 2],
+            designs.local[3 if axis == "pitch" else 5], H, designs.config.plant.optical_gain), SPF, 0))
+        b = lat0.noise_bandwidth_hz()
+        assert sigma ** 2 / (0.5 / (H * SPF)) * b == pytest.approx(var_pred, rel=1e-3)
 
 
 def test_loss_of_signal_in_closed_loop_reacquires(closed_loop):
