@@ -329,4 +329,38 @@ double Integration::integrated_time() const {
   return t;
 }
 
+void Integration::save(std::vector<double>& out) const {
+  for (int c = 0; c < kClasses; ++c) out.push_back(times_.total[c]);
+  for (int c = 0; c < kClasses; ++c) out.push_back(times_.on[c]);
+  out.push_back(static_cast<double>(touched_.size()));
+  for (int32_t p : touched_) {
+    out.push_back(static_cast<double>(p));
+    for (int c = 0; c < kClasses; ++c) out.push_back(acc_[p][c]);
+  }
+}
+
+bool Integration::restore(const double* data, size_t n) {
+  clear();
+  if (n < 2 * kClasses + 1) return false;
+  for (int c = 0; c < kClasses; ++c) times_.total[c] = data[c];
+  for (int c = 0; c < kClasses; ++c) times_.on[c] = data[kClasses + c];
+  const double count = data[2 * kClasses];
+  if (!(count >= 0.0 && count <= kPixels) || n != 2 * kClasses + 1 + static_cast<size_t>(count) * (1 + kClasses)) {
+    clear();
+    return false;
+  }
+  const double* q = data + 2 * kClasses + 1;
+  for (size_t i = 0; i < static_cast<size_t>(count); ++i, q += 1 + kClasses) {
+    const double pix = q[0];
+    if (!(pix >= 0.0 && pix < kPixels) || pix != std::floor(pix)) {
+      clear();
+      return false;
+    }
+    std::array<double, kClasses> mu;
+    for (int c = 0; c < kClasses; ++c) mu[c] = q[1 + c];
+    add(static_cast<int>(pix), mu);
+  }
+  return true;
+}
+
 }  // namespace pysim::detector

@@ -115,6 +115,12 @@ class Integration {
   double integrated_time() const;  //!< [s] total time added since clear()
   const ClassTimes& times() const { return times_; }
 
+  //! The accumulated frame as numbers (for FMU state snapshots): the class times, then per touched pixel
+  //! its index and four means.
+  void save(std::vector<double>& out) const;
+  //! Restores what save() wrote; false (and a cleared frame) if the numbers do not fit.
+  bool restore(const double* data, size_t n);
+
  private:
   void add(int pixel, const std::array<double, kClasses>& mu);
 

@@ -1,0 +1,284 @@
+// PhotonCountingDetector FMU: the adapter from the FMI glue's model API (fmus/common/fmu_model.hpp) to the
+// detector library (cpp/detector). The variable table below is the single source of modelDescription.xml
+// (ICD.md, PhotonCountingDetector); docs/detector.md explains the model.
+//
+// Timing: one integration (frame) spans steps_per_frame communication steps. Every step adds the spots'
+// and the Earth's light with the inputs held over [t, t + h] (time counted from the start time, the beacon
+// epoch); the step that completes a frame draws the counts of the readable pixels of the windows set during
+// that step and publishes them with `frame` (completed integrations). Every pixel integrates all the time;
+// the windows only choose what is read, as in the readout circuit of section 2.5.
+#include <cmath>
+#include <cstdint>
+#include <exception>
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "fmu_model.hpp"
+#include "pysim/detector/array.hpp"
+
+namespace pysim::fmu {
+
+namespace {
+
+namespace det = pysim::detector;
+
+// Indices into the variable table (model_spec()).
+enum Var {
+  kUplinkX, kUplinkY, kUplinkFlux, kDownlinkX, kDownlinkY, kDownlinkFlux, kWindowX0, kWindowY0,
+  kFrame, kU, kV, kS,
+  kSeed, kStepsPerFrame, kSlotTime, kCounterOffset, kBackgroundFlux, kBackgroundFile, kUplinkSigma,
+  kDownlinkSigma, kEarthDiameter, kEarthFlux, kEarthPhase, kEarthOffset, kEarthLimbAngle,
+};
+
+constexpr uint64_t kStateTag = 0x50434431;  // "PCD1": format of save_state
+
+class Detector final : public Model {
+ public:
+  explicit Detector(const Context& ctx) : ctx_(ctx) {}
+
+  Status initialize(Values& v, double t0) override {
+    det::ArrayParams p;
+    p.seed = static_cast<uint64_t>(static_cast<uint32_t>(v.integer(kSeed)[0]));
+    p.slot_time = v.real(kSlotTime)[0];
+    p.counter_offset = v.real(kCounterOffset)[0];
+    p.background_flux = v.real(kBackgroundFlux)[0];
+    p.uplink_sigma = v.real(kUplinkSigma)[0];
+    p.downlink_sigma = v.real(kDownlinkSigma)[0];
+    p.earth_diameter = v.real(kEarthDiameter)[0];
+    p.earth_flux = v.real(kEarthFlux)[0];
+    p.earth_phase = v.real(kEarthPhase)[0];
+    p.earth_offset_x = v.real(kEarthOffset)[0];
+    p.earth_offset_y = v.real(kEarthOffset)[1];
+    p.earth_bright_limb_angle = v.real(kEarthLimbAngle)[0];
+    const std::string err = det::check(p);
+    if (!err.empty()) {
+      ctx_.log(Status::Error, "parameter %s", err.c_str());
+      return Status::Error;
+    }
+    const int32_t spf = v.integer(kStepsPerFrame)[0];
+    if (spf < 1) {
+      ctx_.log(Status::Error, "parameter steps_per_frame = %d, expected an integer >= 1", spf);
+      return Status::Error;
+    }
+    std::vector<double> map;
+    const std::string& file = v.string(kBackgroundFile);
+    if (!file.empty()) {
+      // An absolute path, or one relative to the FMU's resources folder.
+      const std::string path = file[0] == '/' || ctx_.resource_dir().empty() ? file : ctx_.resource_dir() + "/" + file;
+      try {
+        map = det::read_background_map(path);
+      } catch (const std::exception& e) {
+        ctx_.log(Status::Error, "parameter %s", e.what());
+        return Status::Error;
+      }
+    }
+    if (!build(p, std::move(map))) return Status::Error;
+    steps_per_frame_ = spf;
+    t0_ = t0;
+    step_in_frame_ = 0;
+    frames_ = 0;
+    integ_.clear();
+    // The outputs are left as they are: zero (no frame yet) after instantiation or reset, and the saved
+    // values when the glue initializes a fresh instance to restore a state into it.
+    return Status::OK;
+  }
+
+  Status step(Values& v, double t, double h) override {
+    det::SpotInputs in;
+    in.uplink_x = v.real(kUplinkX)[0];
+    in.uplink_y = v.real(kUplinkY)[0];
+    in.uplink_flux = v.real(kUplinkFlux)[0];
+    in.downlink_x = v.real(kDownlinkX)[0];
+    in.downlink_y = v.real(kDownlinkY)[0];
+    in.downlink_flux = v.real(kDownlinkFlux)[0];
+    std::string err = det::check(in);
+    if (err.empty()) err = det::check_windows(v.integer(kWindowX0), v.integer(kWindowY0));
+    if (!err.empty()) {
+      ctx_.log(Status::Error, "step at t = %.9g s: input %s", t, err.c_str());
+      return Status::Error;
+    }
+    const double tau0 = t - t0_;
+    integ_.add_step(*model_, in, tau0, tau0 + h);
+    if (++step_in_frame_ == steps_per_frame_) {
+      // The frame is complete: read the 64 windows (ICD order), then start the next integration.
+      integ_.read_windows(*model_, frames_, v.integer(kWindowX0), v.integer(kWindowY0), v.real(kU), v.real(kV),
+                          v.real(kS));
+      ++frames_;
+      v.integer(kFrame)[0] = static_cast<int32_t>(frames_);
+      integ_.clear();
+      step_in_frame_ = 0;
+    }
+    return Status::OK;
+  }
+
+  void save_state(std::vector<uint8_t>& out) const override {
+    // Everything needed to continue, including the model's description (parameters and map), so that a
+    // state restores into any instance of this FMU.
+    put(out, kStateTag);
+    const det::ArrayParams& p = model_->params();
+    for (double x : {p.slot_time, p.counter_offset, p.background_flux, p.uplink_sigma, p.downlink_sigma, p.earth_diameter,
+                     p.earth_flux, p.earth_phase, p.earth_offset_x, p.earth_offset_y, p.earth_bright_limb_angle})
+      put(out, x);
+    put(out, p.seed);
+    put(out, steps_per_frame_);
+    put(out, t0_);
+    put(out, step_in_frame_);
+    put(out, frames_);
+    const std::vector<double>& map = model_->background_map();
+    put<uint64_t>(out, map.size());
+    for (double x : map) put(out, x);
+    std::vector<double> frame;
+    integ_.save(frame);
+    put<uint64_t>(out, frame.size());
+    for (double x : frame) put(out, x);
+  }
+
+  bool restore_state(const uint8_t* data, size_t size) override {
+    const uint8_t* q = data;
+    const uint8_t* end = data + size;
+    uint64_t tag = 0, n_map = 0, n_frame = 0;
+    det::ArrayParams p;
+    int32_t spf = 0, step = 0;
+    uint64_t frames = 0;
+    double t0 = 0;
+    bool ok = get(q, end, tag) && tag == kStateTag;
+    for (double* x : {&p.slot_time, &p.counter_offset, &p.background_flux, &p.uplink_sigma, &p.downlink_sigma,
+                      &p.earth_diameter, &p.earth_flux, &p.earth_phase, &p.earth_offset_x, &p.earth_offset_y,
+                      &p.earth_bright_limb_angle})
+      ok = ok && get(q, end, *x);
+    ok = ok && get(q, end, p.seed) && get(q, end, spf) && get(q, end, t0) && get(q, end, step) && get(q, end, frames) &&
+         get(q, end, n_map) && (n_map == 0 || n_map == static_cast<uint64_t>(det::kPixels));
+    std::vector<double> map;
+    for (uint64_t i = 0; ok && i < n_map; ++i) {
+      double x = 0;
+      ok = get(q, end, x);
+      map.push_back(x);
+    }
+    ok = ok && get(q, end, n_frame) && n_frame <= static_cast<uint64_t>(end - q) / sizeof(double);
+    std::vector<double> frame;
+    for (uint64_t i = 0; ok && i < n_frame; ++i) {
+      double x = 0;
+      ok = get(q, end, x);
+      frame.push_back(x);
+    }
+    ok = ok && q == end && spf >= 1 && step >= 0 && step < spf && det::check(p).empty();
+    if (!ok) {
+      ctx_.log(Status::Error, "restoring the detector state: the %zu bytes are not a PhotonCountingDetector state", size);
+      return false;
+    }
+    if (!build(p, std::move(map))) return false;
+    if (!integ_.restore(frame.data(), frame.size())) {
+      ctx_.log(Status::Error, "restoring the detector state: the accumulated frame does not fit");
+      return false;
+    }
+    steps_per_frame_ = spf;
+    t0_ = t0;
+    step_in_frame_ = step;
+    frames_ = frames;
+    return true;
+  }
+
+ private:
+  bool build(const det::ArrayParams& p, std::vector<double> map) {
+    try {
+      model_ = std::make_unique<det::ArrayModel>(p, std::move(map));
+    } catch (const std::exception& e) {
+      ctx_.log(Status::Error, "parameters: %s", e.what());
+      return false;
+    }
+    return true;
+  }
+
+  const Context& ctx_;
+  std::unique_ptr<det::ArrayModel> model_;
+  det::Integration integ_;
+  int32_t steps_per_frame_ = 10;
+  double t0_ = 0.0;             // [s] start time: the beacon epoch
+  int32_t step_in_frame_ = 0;   // steps of the current integration done
+  uint64_t frames_ = 0;         // completed integrations
+};
+
+std::vector<double> mode1_origins() {
+  // Default readout: the processing's mode 1 layout, 8 x 8 windows centred in 16 x 16 cells.
+  std::vector<double> x(det::kWindows);
+  for (int k = 0; k < det::kWindows; ++k) x[k] = 16 * (k % 8) + 6;
+  return x;
+}
+std::vector<double> mode1_rows() {
+  std::vector<double> y(det::kWindows);
+  for (int k = 0; k < det::kWindows; ++k) y[k] = 16 * (k / 8) + 6;
+  return y;
+}
+
+}  // namespace
+
+const ModelSpec& model_spec() {
+  static const ModelSpec spec = [] {
+    ModelSpec s;
+    s.model_name = "PhotonCountingDetector";
+    s.instantiation_token = "{8e3b2f1a-6c4d-4b7e-a951-0d2c7f3e9b64}";
+    s.description =
+        "128x128 photon-counting detector array with up-down counters U, V and up-counter S, read in 64 4x4 "
+        "subwindows (pysim, after the paper's section 2.5)";
+    using C = Causality;
+    using V = Variability;
+    const double inf = std::numeric_limits<double>::infinity();
+    const det::ArrayParams d;  // the library's defaults (docs/detector.md: sources and assumptions)
+    s.variables = {
+        {"uplink.x", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, column"},
+        {"uplink.y", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, row"},
+        {"uplink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s",
+         "mean uplink signal intensity over the whole array (lambda_s)", 0.0, inf},
+        {"downlink.x", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, column"},
+        {"downlink.y", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, row"},
+        {"downlink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s",
+         "downlink intensity, 0 while the laser is off", 0.0, inf},
+        {"window.x0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_origins(), "", "",
+         "column of the top-left pixel of each readable 4x4 subwindow [px]; negative: window off", -inf, 124},
+        {"window.y0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_rows(), "", "",
+         "row of the top-left pixel of each readable 4x4 subwindow [px]", -inf, 124},
+        {"frame", VarType::Integer, C::Output, V::Discrete, 1, {}, "", "",
+         "completed integrations; the counters hold the last completed one"},
+        {"U", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "",
+         "up-down counter U of the readable pixels [counts], index 16*(k-1)+4*i+j+1 for window k, row i, column j"},
+        {"V", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "",
+         "up-down counter V (a quarter period after U) of the readable pixels [counts]"},
+        {"S", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "",
+         "up-counter S of the readable pixels [counts]"},
+        {"seed", VarType::Integer, C::Parameter, V::Fixed, 1, {0}, "", "", "photon-noise seed", 0, 2147483647},
+        {"steps_per_frame", VarType::Integer, C::Parameter, V::Fixed, 1, {10}, "", "",
+         "communication steps per integration", 1, 2147483647},
+        {"slot_time", VarType::Real, C::Parameter, V::Fixed, 1, {d.slot_time}, "", "s",
+         "T_s, command-channel slot; one square-wave period of the beacon spans 4 slots", 0.0, inf},
+        {"counter_offset", VarType::Real, C::Parameter, V::Fixed, 1, {d.counter_offset}, "", "",
+         "E, offset of the up-down counters as a fraction of a slot, 0 <= E < 1", 0.0, 1.0},
+        {"background.flux", VarType::Real, C::Parameter, V::Fixed, 1, {d.background_flux}, "", "photons/s",
+         "uniform background per pixel (stray light, dark counts) [photons/s/pixel]", 0.0, inf},
+        {"background.file", VarType::String, C::Parameter, V::Fixed, 1, {}, "", "",
+         "optional background map added to background.flux: 128 lines of 128 numbers [photons/s/pixel], "
+         "absolute or relative to the resources folder; empty for none"},
+        {"uplink.sigma", VarType::Real, C::Parameter, V::Fixed, 1, {d.uplink_sigma}, "", "px",
+         "Gaussian width of the uplink spot", 0.0, inf},
+        {"downlink.sigma", VarType::Real, C::Parameter, V::Fixed, 1, {d.downlink_sigma}, "", "px",
+         "Gaussian width of the downlink spot", 0.0, inf},
+        {"earth.diameter", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_diameter}, "", "px",
+         "Earth image: disc diameter", 0.0, inf},
+        {"earth.flux", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_flux}, "", "photons/s",
+         "Earth image: brightness of a fully lit pixel [photons/s/pixel]", 0.0, inf},
+        {"earth.phase", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_phase}, "", "",
+         "Earth image: lit fraction of the disc, 1 full, 0.5 half, smaller crescent", 0.0, 1.0},
+        {"earth.offset", VarType::Real, C::Parameter, V::Fixed, 2, {d.earth_offset_x, d.earth_offset_y}, "", "px",
+         "Earth image centre relative to the uplink spot (column, row); default half a diameter to the "
+         "south-east: the beacon on the north-west limb"},
+        {"earth.bright_limb_angle", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_bright_limb_angle}, "", "rad",
+         "direction of the lit limb from the Earth centre, from +x towards +y (used when earth.phase < 1)"},
+    };
+    return s;
+  }();
+  return spec;
+}
+
+std::unique_ptr<Model> create_model(const Context& ctx) { return std::make_unique<Detector>(ctx); }
+
+}  // namespace pysim::fmu
