@@ -131,7 +131,8 @@ void Plant::fill_inputs(const PlantInputs& u, const Eigen::Vector4d& q_unit) {
   for (size_t k = 0; k < 6; ++k) inputs_.point_force[tm_->voicecoils[k]] = u.voicecoil_f[static_cast<Eigen::Index>(k)];
 }
 
-void Plant::outputs_of(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::Vector4d& q_IF2BB,
+void Plant::outputs_of(Eigen::Ref<const Eigen::VectorXd> q, Eigen::Ref<const Eigen::VectorXd> v,
+                       const Eigen::Vector4d& q_IF2BB,
                        PlantOutputs& y) const {
   const auto& m = model();
   const auto& ig = m.body(tm_->inner_gimbal);

@@ -102,8 +102,8 @@ class Plant {
   const PlantParams& params() const { return params_; }
   const multibody::Integrator& integrator() const { return *integrator_; }
   //! Outputs of an arbitrary state (q, v, q_IF2BB), noise-free.
-  void outputs_of(const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::Vector4d& q_IF2BB,
-                  PlantOutputs& y) const;
+  void outputs_of(Eigen::Ref<const Eigen::VectorXd> q, Eigen::Ref<const Eigen::VectorXd> v,
+                  const Eigen::Vector4d& q_IF2BB, PlantOutputs& y) const;
   //! Set the state directly (t, q, v, base attitude); quaternions normalised.
   void set_state(double t, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::Vector4d& q_IF2BB);
   uint64_t noise_counter() const { return noise_steps_; }
