@@ -3,7 +3,7 @@
 Modes:
 
 1. Spiral search (eqs 26-29) until the uplink valid flag has been set in ``and_samples`` consecutive
-   frames (the 3-sample AND of sec. 3.1).
+   frames (the 3-sample AND of sec. 3.1) whose centroids agree within ``and_consistency_px``.
 2. The spiral pauses; the uplink reference is set to the centroid at detection (eq. 31) and the uplink
    loop closes; the 3x3 window array follows the reference while a Bessel profile drags it to the
    target pixel.
@@ -136,6 +136,7 @@ class ModeCommander:
         self._spiral_base = np.zeros(2)  # offset of the current spiral's centre (paused offsets)
         self._spiral_running = True
         self._and_count = 0
+        self._and_last = [0.0, 0.0]  # centroid of the latest valid frame in the current run [px]
         self._lost = 0
         self._laser_frames = 0
         self.detection_centroid = np.full(2, np.nan)
@@ -178,7 +179,17 @@ class ModeCommander:
         o = self.out
         c = self.cfg
         valid = bool(uplink_valid) and bool(np.all(np.isfinite(uplink_centroid)))
-        self._and_count = self._and_count + 1 if valid else 0
+        if not valid:
+            self._and_count = 0
+        elif (self._and_count > 0 and c.and_consistency_px > 0
+              and math.hypot(uplink_centroid[0] - self._and_last[0], uplink_centroid[1] - self._and_last[1])
+              > c.and_consistency_px):
+            self._and_count = 1  # a jump: this frame starts a new run
+        else:
+            self._and_count += 1
+        if valid:
+            self._and_last[0] = uplink_centroid[0]
+            self._and_last[1] = uplink_centroid[1]
         o.uplink_update = False
         o.downlink_update = False
 

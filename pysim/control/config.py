@@ -188,6 +188,10 @@ class CommanderConfig:
     and_samples: int = _f(3, "frames", 1, 100,
                           "consecutive valid frames needed to accept a detection (paper sec. 3.1: 3)",
                           kind="int")
+    and_consistency_px: float = _f(4.0, "px", 0.0, None,
+                                   "consecutive valid frames of the AND must have centroids this close (a "
+                                   "window; beyond the paper: a noise window winning eq. 30's argmax is "
+                                   "not a detection); 0 turns the check off")
     uplink_target_px: tuple[float, ...] = _f((40.0, 40.0), "px", 4.0, 124.0,
                                  "uplink target (x, y); a pixel corner, where the centroid is most "
                                  "sensitive (paper sec. 3.4; design)", n=2)

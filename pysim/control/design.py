@@ -25,7 +25,7 @@ import numpy as np
 from scipy import signal
 
 from .config import ControlConfig
-from .filters import DiscreteFilter, Margins, bessel_profile, loop_margins
+from .filters import DiscreteFilter, Margins, loop_margins
 
 __all__ = [
     "Designs",
@@ -284,15 +284,15 @@ def uplink_plant_continuous(J: float, k_umb: float, damping: float, pole_hz: flo
 
 
 def uplink_controller(J: float, k_umb: float, damping: float, pole_hz: float, position_bw_hz: float,
-                      K_OS: float, cfg, frame_dt: float, steps_per_frame: int,
-                      name: str = "uplink", fsm_modes=None) -> DiscreteFilter:
+                      K_OS: float, cfg, frame_dt: float, name: str = "uplink", fsm_modes=None) -> DiscreteFilter:
     """Uplink loop compensator (torque per pixel of error) for one axis.
 
     ``C(s) = K (s - z_lead)/(s - p_lead) * (s + w_b)/(s + w_b/beta)``: a phase lead centred on the
     3 Hz crossover (paper sec. 3.3) and a lag-lead adding gain ``beta`` below ``w_b``, i.e. around
     0.04 Hz where the basebody disturbance has its power.  ``K`` puts the crossover of the continuous
-    design model ``C P exp(-s tau)`` at ``crossover_hz``, with ``tau`` the frame's integration delay
-    ``(N - 1) h / 2``, the latency and the frame hold ``N h / 2``.
+    design model ``C P exp(-s tau)`` at ``crossover_hz`` (``tau``, the frame's integration delay
+    ``(N - 1) h / 2``, the latency and the frame hold ``N h / 2``, changes only the phase, which the lead
+    pays for).
 
     ``fsm_modes`` (``(J_f, b_f, k_f)`` per FSM axis), when given, adds a notch at each FSM resonance as
     sampled at the frame rate (:func:`_sampled_notch`): the torque sequence then carries nothing there,
@@ -306,10 +306,12 @@ def uplink_controller(J: float, k_umb: float, damping: float, pole_hz: float, po
     poles = [pl, -w_b / cfg.boost_ratio]
     P = uplink_plant_continuous(J, k_umb, damping, pole_hz, position_bw_hz, K_OS)
     notches = []
+    done_hz: list[float] = []
     for i, (Jf, bf, kf) in enumerate(fsm_modes or ()):
         f_n = math.sqrt(kf / Jf) / TWO_PI
-        if any(abs(f_n / g - 1.0) < 0.01 for g in (math.sqrt(q[2] / q[0]) / TWO_PI for q in (fsm_modes or ())[:i])):
-            continue  # one notch for equal FSM axes
+        if any(abs(f_n / g - 1.0) < 0.01 for g in done_hz):
+            continue  # one notch for FSM axes with the same resonance
+        done_hz.append(f_n)
         n = _sampled_notch(Jf, bf, kf, frame_dt, cfg.fsm_notch_damping, 2.0 * cfg.crossover_hz,
                            f"{name} fsm{i + 1}")
         if n is not None:
@@ -521,13 +523,6 @@ class Designs:
     def frame_dt(self) -> float:
         return self.h * self.steps_per_frame
 
-    def new_profile(self, which: str, name: str) -> DiscreteFilter:
-        """A fresh Bessel profile filter (``which`` in 'uplink', 'downlink', 'slew')."""
-        p = self.config.profile
-        bw = {"uplink": p.uplink_bandwidth_hz, "downlink": p.downlink_bandwidth_hz,
-              "slew": p.slew_bandwidth_hz}[which]
-        return bessel_profile(p.order, bw, self.frame_dt, name=name)
-
     # Loops for analysis -------------------------------------------------------------------------
     def local_loops(self) -> list[SampledLoop]:
         pm = self.config.plant
@@ -598,8 +593,8 @@ def design_controllers(config: ControlConfig, h: float, steps_per_frame: int) ->
         fsm_modes = (list(zip(pm.fsm_inertia, pm.fsm_damping, pm.fsm_stiffness)) if config.uplink.fsm_notch
                      else None)
         uplink.append(uplink_controller(J, k_umb, c, lc.damping_pole_hz, lc.position_bandwidth_hz,
-                                        pm.optical_gain, config.uplink, frame_dt, steps_per_frame,
-                                        name=f"uplink {axis}", fsm_modes=fsm_modes))
+                                        pm.optical_gain, config.uplink, frame_dt, name=f"uplink {axis}",
+                                        fsm_modes=fsm_modes))
         k_eff = k_umb + c * TWO_PI * lc.position_bandwidth_hz
         spiral.append(spiral_filter(J, c, k_eff, pm.optical_gain, sign, config.spiral.filter_pole_hz, frame_dt,
                                     name=f"spiral {axis}"))

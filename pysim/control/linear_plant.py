@@ -187,9 +187,8 @@ def _fast_input_loops(fsw, parts, lin):
 
 def _close_diag(A, B, C, ctrls, gains, skip):
     """Close SISO loops u_i = -g_i K_i(y_i) for every i != skip on a strictly proper (A, B, C)."""
-    blocks = [A]
     n = A.shape[0]
-    Bs, Cs = [], []
+    Bs = []
     for i, (K, g) in enumerate(zip(ctrls, gains)):
         if i == skip:
             continue
@@ -208,7 +207,6 @@ def _close_diag(A, B, C, ctrls, gains, skip):
         Acl[off:off + m, :n] = Bk @ Ci
         Acl[off:off + m, off:off + m] = Ak
         off += m
-    del blocks
     Bcl = np.vstack([B, np.zeros((nk, B.shape[1]))])
     Ccl = np.hstack([C, np.zeros((C.shape[0], nk))])
     return Acl, Bcl, Ccl

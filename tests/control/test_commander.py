@@ -182,6 +182,27 @@ def test_initial_guess_slews_spot_to_boresight():
         d.cmd.reset(initial_uplink_guess_px=(1.0, float("nan")))
 
 
+def test_and_needs_consistent_centroids():
+    """A valid frame whose centroid jumps by more than a window (a noise window winning eq. 30's argmax)
+    starts a new run of the AND instead of completing it."""
+    d = Driver()
+    d.frame(True, (20.0, 30.0))
+    d.frame(True, (20.5, 30.2))
+    d.frame(True, (60.0, 90.0))  # the jump
+    assert d.cmd.out.mode == 1
+    d.frame(True, (60.3, 90.1))
+    assert d.cmd.out.mode == 1
+    d.frame(True, (60.6, 90.2))
+    assert d.cmd.out.mode == 2
+    np.testing.assert_array_equal(d.cmd.out.uplink_ref, [60.6, 90.2])
+    cfg = ControlConfig()
+    off = dataclasses.replace(cfg, commander=dataclasses.replace(cfg.commander, and_consistency_px=0.0))
+    d = Driver(off)
+    for p in ((20.0, 30.0), (20.5, 30.2), (60.0, 90.0)):
+        d.frame(True, p)
+    assert d.cmd.out.mode == 2  # the paper's plain AND
+
+
 def test_and_samples_is_configurable():
     cfg = ControlConfig()
     cfg = dataclasses.replace(cfg, commander=dataclasses.replace(cfg.commander, and_samples=1))
