@@ -136,6 +136,7 @@ class FmuSlave:
         f = self._raw = self.fmu._functions
         self._set_real, self._get_real = f["fmi2SetReal"], f["fmi2GetReal"]
         self._set_int, self._get_int = f["fmi2SetInteger"], f["fmi2GetInteger"]
+        # Group handles Real and Integer; String parameters go through call("fmi2SetString").
         self._do_step = f["fmi2DoStep"]
 
     # -- variables ---------------------------------------------------------------------------------
@@ -172,16 +173,25 @@ class FmuSlave:
             self.call("fmi2Reset")
         self.used = True
         self.call("fmi2SetupExperiment", 0, 0.0, t0, 0, 0.0)
-        reals = {k: v for k, v in parameters.items() if self.variables[k].type == "Real"}
-        ints = {k: v for k, v in parameters.items() if self.variables[k].type in ("Integer", "Enumeration")}
-        other = set(parameters) - set(reals) - set(ints)
+        unknown = [k for k in parameters if k not in self.variables]
+        if unknown:
+            raise KeyError(f"{self.path.name}: no parameter {unknown[0]!r} in modelDescription.xml")
+        kinds = {k: self.variables[k].type for k in parameters}
+        reals = {k: v for k, v in parameters.items() if kinds[k] == "Real"}
+        ints = {k: v for k, v in parameters.items() if kinds[k] in ("Integer", "Enumeration")}
+        strings = {k: v for k, v in parameters.items() if kinds[k] == "String"}
+        other = set(parameters) - set(reals) - set(ints) - set(strings)
         if other:
-            raise TypeError(f"{self.path.name}: parameters {sorted(other)} are neither Real nor Integer")
+            raise TypeError(f"{self.path.name}: parameters {sorted(other)} are not Real, Integer or String")
         for values, kind in ((reals, "Real"), (ints, "Integer")):
             if values:
                 g = self.group(list(values), kind)
                 g.values[:] = list(values.values())
                 g.set()
+        if strings:
+            vr = (ctypes.c_uint * len(strings))(*[self.variables[k].valueReference for k in strings])
+            val = (ctypes.c_char_p * len(strings))(*[str(v).encode("utf-8") for v in strings.values()])
+            self.call("fmi2SetString", vr, len(strings), val)
         self.call("fmi2EnterInitializationMode")
 
     def end_init(self) -> None:
@@ -381,7 +391,8 @@ class CoSimulation:
             "counter_offset": det.counter_offset, "background.flux": det.background_flux,
             "uplink.sigma": det.uplink_sigma_px, "downlink.sigma": det.downlink_sigma_px,
             "earth.diameter": det.earth_diameter_px, "earth.flux": det.earth_flux,
-            "earth.phase": det.earth_phase,
+            "earth.phase": det.earth_phase, "earth.bright_limb_angle": det.earth_bright_limb_angle,
+            "background.file": det.background_file,
         }
         det_params.update(zip(self.detector.expand("earth.offset", 2), det.earth_offset_px))
 

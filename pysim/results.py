@@ -260,7 +260,9 @@ def noise_driven_jitter_urad(ds: xr.Dataset, mask: np.ndarray, nperseg: int = 25
         if not mask[k] or hi > true.shape[0]:
             continue
         mean_true = true[lo:hi].mean(axis=0)
-        n_rows.append(est[k] - mean_true)
+        # A frame without a valid centroid gives the loop no measurement (it coasts): no noise enters.
+        noise = est[k] - mean_true
+        n_rows.append(np.where(np.isfinite(noise), noise, 0.0))
         e_rows.append(mean_true - ref[lo:hi].mean(axis=0))
     if len(n_rows) < 4 * nperseg:
         return None

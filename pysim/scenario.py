@@ -134,24 +134,31 @@ class PlantConfig:
 
 @dataclass
 class DetectorConfig:
-    """[detector] PhotonCountingDetector.fmu parameters and the downlink beam flux."""
+    """[detector] PhotonCountingDetector.fmu parameters (docs/detector.md) and the downlink beam flux."""
 
-    slot_time_s: float = param(2.5e-4, "command-channel slot T_s (slot_time); 4 slots per period",
-                               "s", lo=0.0, lo_open=True, hi=1.0)
+    slot_time_s: float = param(1e-6, "command-channel slot T_s (slot_time); 4 slots per square-wave period",
+                               "s", lo=0.0, lo_open=True, hi=1e-2)
     counter_offset: float = param(0.0, "up-down counter offset E as a fraction of a slot (counter_offset)",
                                   lo=0.0, hi=1.0, hi_open=True)
     background_flux: float = param(1e4, "uniform background per pixel (background.flux)",
                                    "photons/s/pixel", lo=0.0, hi=1e12)
-    uplink_sigma_px: float = param(0.5, "Gaussian uplink spot width (uplink.sigma)", "px",
+    background_file: str = param("", "non-uniform background map added to the uniform one "
+                                 "(background.file, relative to the scenario file); \"\" for none")
+    uplink_sigma_px: float = param(0.3, "Gaussian uplink spot width (uplink.sigma)", "px",
                                    lo=0.0, lo_open=True, hi=64.0)
-    downlink_sigma_px: float = param(0.5, "Gaussian downlink spot width (downlink.sigma)", "px",
+    downlink_sigma_px: float = param(0.3, "Gaussian downlink spot width (downlink.sigma)", "px",
                                      lo=0.0, lo_open=True, hi=64.0)
     earth_diameter_px: float = param(4.0, "Earth disc diameter (earth.diameter)", "px", lo=0.0, hi=128.0)
-    earth_flux: float = param(5e4, "Earth brightness (earth.flux)", "photons/s/pixel", lo=0.0, hi=1e12)
+    earth_flux: float = param(5e4, "Earth brightness per fully lit pixel (earth.flux)", "photons/s/pixel",
+                              lo=0.0, hi=1e12)
     earth_phase: float = param(1.0, "Earth phase: 1 full, 0.5 half, smaller crescent (earth.phase)",
                                lo=0.0, hi=1.0)
-    earth_offset_px: list[float] = param([2.0, 0.0], "Earth centre relative to the uplink spot "
-                                         "(earth.offset)", "px", length=2, lo=-1e3, hi=1e3)
+    earth_offset_px: list[float] = param([1.4142135623730951, 1.4142135623730951],
+                                         "Earth centre minus uplink spot (earth.offset): half a diameter, "
+                                         "the beacon on the Earth's north-west limb", "px", length=2,
+                                         lo=-1e3, hi=1e3)
+    earth_bright_limb_angle: float = param(-2.356194490192345, "direction of the lit limb from the Earth "
+                                           "centre (earth.bright_limb_angle)", "rad", lo=-7.0, hi=7.0)
     downlink_flux: float = param(1e7, "downlink beam flux on the array while the laser is on "
                                  "(downlink.flux)", "photons/s", lo=0.0, hi=1e15)
 
@@ -422,6 +429,12 @@ def _check_consistency(sc: Scenario, base: Path) -> None:
             raise ScenarioError(f"{key} = {case!r}: expected one of {', '.join(cases)} or an existing file "
                                 f"(looked for {path})")
         getattr(sc, section).case = str(path)
+    bg = sc.detector.background_file
+    if bg:
+        path = Path(bg) if Path(bg).is_absolute() else base / bg
+        if not path.is_file():
+            raise ScenarioError(f"detector.background_file = {bg!r}: expected an existing file (looked for {path})")
+        sc.detector.background_file = str(path)
 
 
 def builtin_names() -> list[str]:

@@ -1,0 +1,113 @@
+"""Real-time factor of a closed-loop scenario and where the wall time goes.
+
+Usage::
+
+    PYSIM_BUILD_DIR=<build> PYTHONPATH=. python benchmarks/bench_closed_loop.py [SCENARIO] [--duration S]
+
+Two runs of the same scenario and seed: a plain one (the real-time factor users get) and an
+instrumented one whose wall time is split into
+
+- FMU calls: every fmi2SetReal/GetReal/SetInteger/GetInteger/DoStep of both FMUs,
+- processing: the flight software's calls into the detector processing (C++ via pybind11),
+- flight software (Python): FlightSoftware.step minus its processing calls,
+- master (Python): the rest of the stepping loop (buffers, recording, bookkeeping).
+
+The instrumented run pays for its timers (two perf_counter calls per wrapped call); its split is
+reported as fractions of its own wall time. Pin the process to one core for a one-core figure
+(``taskset -c 0``).
+"""
+from __future__ import annotations
+
+import argparse
+import time
+
+import pysim
+from pysim import master, scenario as S
+
+
+class _Clock:
+    def __init__(self):
+        self.fmu = 0.0
+        self.processing = 0.0
+        self.fsw = 0.0
+        self.calls = 0
+
+
+def _timed(fn, clock: _Clock, bucket: str):
+    perf = time.perf_counter
+
+    def wrapper(*args, **kwargs):
+        t = perf()
+        try:
+            return fn(*args, **kwargs)
+        finally:
+            setattr(clock, bucket, getattr(clock, bucket) + perf() - t)
+            clock.calls += 1
+
+    return wrapper
+
+
+class _TimedProcessing:
+    """Proxy of the processing object: every method call is timed."""
+
+    def __init__(self, inner, clock: _Clock):
+        self._inner, self._clock = inner, clock
+
+    def __getattr__(self, name):
+        attr = getattr(self._inner, name)
+        return _timed(attr, self._clock, "processing") if callable(attr) else attr
+
+
+class InstrumentedCoSimulation(master.CoSimulation):
+    """CoSimulation whose FMU calls, processing calls and flight-software steps are timed."""
+
+    def __init__(self, *a, **k):
+        super().__init__(*a, **k)
+        self.clock = _Clock()
+        for group in (self._p_in, self._p_out, self._d_in, self._d_win, self._d_frame, self._d_counts):
+            group.set = _timed(group.set, self.clock, "fmu")
+            group.get = _timed(group.get, self.clock, "fmu")
+        for slave in (self.plant, self.detector):
+            slave.do_step = _timed(slave.do_step, self.clock, "fmu")
+
+    def make_processing(self, scenario):
+        return _TimedProcessing(super().make_processing(scenario), self.clock)
+
+    def make_flight_software(self, scenario, processing):
+        fsw = super().make_flight_software(scenario, processing)
+        fsw.step = _timed(fsw.step, self.clock, "fsw")
+        return fsw
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("scenario", nargs="?", default="paper")
+    p.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
+    args = p.parse_args()
+    sc = S.load_scenario(args.scenario)
+    if args.duration is not None:
+        sc = S.with_overrides(sc, duration=args.duration)
+
+    with master.CoSimulation() as sim:
+        res = sim.run(sc)
+    plain = res.summary
+    print(f"{sc.name}: {plain['duration_s']:.1f} s simulated, {sc.n_steps} steps of {sc.rates.h_s * 1e3:g} ms")
+    print(f"plain run:        wall {plain['wall_time_s']:.2f} s, real-time factor {plain['real_time_factor']:.1f}x, "
+          f"{1e6 * plain['wall_time_s'] / sc.n_steps:.1f} us per step")
+
+    with InstrumentedCoSimulation() as sim:
+        res = sim.run(sc)
+        c = sim.clock
+    wall = res.summary["wall_time_s"]
+    fsw_python = c.fsw - c.processing
+    rest = wall - c.fmu - c.fsw
+    print(f"instrumented run: wall {wall:.2f} s ({c.calls} timed calls)")
+    for label, v in (("FMU calls (plant + detector)", c.fmu), ("processing (C++ via pybind11)", c.processing),
+                     ("flight software (Python)", fsw_python), ("master loop (Python)", rest)):
+        print(f"  {label:32s} {v:7.2f} s  {100 * v / wall:5.1f} %  {1e6 * v / sc.n_steps:6.1f} us/step")
+    print(f"summary: acquired {plain['acquired']}, uplink jitter {plain['uplink_jitter_urad']}, "
+          f"downlink inertial {plain['downlink_inertial_jitter_urad']}")
+
+
+if __name__ == "__main__":
+    main()

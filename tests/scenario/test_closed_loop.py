@@ -1,0 +1,167 @@
+"""Whole closed-loop runs through the FMUs: the paper scenario against section 4, repeatability,
+Monte Carlo acquisition and failures."""
+from __future__ import annotations
+
+import json
+import math
+
+import numpy as np
+import pytest
+
+import pysim
+from pysim import cli, master, results as R, scenario as S
+
+
+@pytest.fixture(scope="module")
+def paper():
+    """One run of the built-in paper scenario, shared by the checks below."""
+    return pysim.run("paper")
+
+
+def test_paper_acquires_from_a_star_tracker_sized_error(paper):
+    s = paper.summary
+    err = np.asarray(paper.dataset.attrs["initial_error_px"])
+    # The scenario draws the initial error from 75 px 1-sigma per axis (section 3.4); this seed's draw
+    # must be a real acquisition problem, not a spot already near the centre.
+    assert np.hypot(*err) > 20.0
+    assert s["acquired"] is True
+    assert s["t_detect_s"] is not None and s["t_detect_s"] <= s["t_mode2_s"] < s["t_mode3_s"]
+    modes = paper.dataset["mode"].values
+    assert modes[0] == 1 and modes[-1] == 3
+    # The mode sequence is 1 -> 2 -> 3 without skipping.
+    changes = modes[np.flatnonzero(np.diff(modes)) + 1]
+    assert list(changes[:2]) == [2, 3]
+
+
+def test_paper_meets_the_pointing_requirements(paper):
+    s = paper.summary
+    assert max(s["uplink_jitter_urad"]) <= 2.0
+    assert max(s["downlink_inertial_jitter_urad"]) <= 0.9
+    assert s["requirements"]["met"] is True
+
+
+def test_centroid_noise_is_white_within_the_loop_band(paper):
+    ds = paper.dataset
+    mask = R.analysis_mask(ds, float(ds.attrs["settle_s"]))
+    noise = R.centroid_noise_px(ds, mask)
+    fs = 1.0 / (float(ds.attrs["h_s"]) * int(ds.attrs["steps_per_frame"]))
+    f, p, mean = R.centroid_noise_psd(noise, fs, nperseg=64)
+    # White: the PSD averaged over 0.5-5 Hz and over 5-15 Hz agree. Each average has a relative
+    # spread of about 1/sqrt(bins x segments); allow 4 of them plus 10 % for the spot's sub-pixel
+    # granularity (section 4).
+    n_seg = 2 * noise.shape[0] / 64
+    for a in range(2):
+        lo = p[(f >= 0.5) & (f < 5.0), a]
+        hi = p[(f >= 5.0) & (f < 15.0), a]
+        spread = 4.0 / math.sqrt(min(lo.size, hi.size) * n_seg)
+        assert abs(lo.mean() / hi.mean() - 1.0) < spread + 0.10
+
+
+def test_noise_share_agrees_with_sqrt_psd_times_bandwidth(paper):
+    # Section 4: the RMS jitter from centroid noise is sqrt(PSD x loop bandwidth); the loop's noise
+    # bandwidth is 5 Hz in the paper. The measured counterpart is the part of the tracking error
+    # coherent with the centroid noise.
+    ds = paper.dataset
+    mask = R.analysis_mask(ds, float(ds.attrs["settle_s"]))
+    measured = R.noise_driven_jitter_urad(ds, mask, nperseg=64)
+    assert measured is not None
+    psd = paper.summary["centroid_noise_psd_urad2_per_hz"]
+    for a in range(2):
+        predicted = math.sqrt(psd[a] * 5.0)
+        assert measured[a] == pytest.approx(predicted, rel=0.30)
+        assert measured[a] <= paper.summary["uplink_jitter_urad"][a] * 1.05
+
+
+def test_same_seed_same_summary_bit_for_bit():
+    a = pysim.run("paper", duration=3.0)
+    b = pysim.run("paper", duration=3.0)
+    skip = {"wall_time_s", "real_time_factor"}
+    assert {k: v for k, v in a.summary.items() if k not in skip} == \
+           {k: v for k, v in b.summary.items() if k not in skip}
+    for name in a.dataset.data_vars:
+        np.testing.assert_array_equal(a.dataset[name].values, b.dataset[name].values, err_msg=name)
+    c = pysim.run("paper", duration=3.0, seed=12345)
+    assert not np.array_equal(a.dataset["uplink_true"].values, c.dataset["uplink_true"].values)
+
+
+@pytest.mark.slow
+def test_monte_carlo_every_seed_acquires():
+    # Acquisition only: each run stops when mode 3 is reached. The FMUs are instantiated once and
+    # reset between seeds (the master's Monte Carlo path).
+    base = S.to_dict(S.load_scenario("paper"))
+    base["stop_at_mode3"] = True
+    sc = S.scenario_from_dict(base, "paper-acquisition")
+    times = []
+    with master.CoSimulation() as sim:
+        for seed in range(20):
+            res = sim.run(S.with_overrides(sc, seed=seed))
+            assert res.summary["acquired"], f"seed {seed}: no acquisition within {sc.duration_s} s"
+            times.append(res.summary["t_mode3_s"])
+    assert max(times) < sc.duration_s
+
+
+class _BadWindowFlightSoftware:
+    """Wraps the flight software and, at one step, commands a window outside the array."""
+
+    def __init__(self, inner, at_step):
+        self.inner, self.at_step = inner, at_step
+
+    def reset(self, *a, **k):
+        return self.inner.reset(*a, **k)
+
+    def step(self, k, *args):
+        cmd = self.inner.step(k, *args)
+        if k >= self.at_step:
+            cmd.window_x0[0] = 500
+        return cmd
+
+
+def _inject_failure(monkeypatch, at_step=400):
+    original = master.CoSimulation.make_flight_software
+
+    def make(self, sc, processing):
+        return _BadWindowFlightSoftware(original(self, sc, processing), at_step)
+
+    monkeypatch.setattr(master.CoSimulation, "make_flight_software", make)
+
+
+def test_fmu_failure_raises_with_the_fmu_log_and_partial_series(monkeypatch):
+    _inject_failure(monkeypatch)
+    with pytest.raises(master.SimulationError) as err:
+        pysim.run("paper", duration=2.0)
+    msg = str(err.value)
+    assert "detector" in msg and "fmi2SetInteger" in msg and "window.x0[1]" in msg
+    part = err.value.result
+    assert part is not None and part.summary["status"] == "failed"
+    # the window is applied at the first frame start at or after step 400
+    assert 400 <= part.dataset.sizes["time"] <= 411
+
+
+def test_fmu_failure_exits_1_and_saves_the_partial_series(monkeypatch, tmp_path, capsys):
+    _inject_failure(monkeypatch)
+    out = tmp_path / "run"
+    assert cli.main(["run", "paper", "--duration", "2", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "window.x0[1]" in err
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["status"] == "failed" and "window.x0[1]" in summary["error"]
+    ds = R.open_timeseries(out / "timeseries.nc")
+    assert 400 <= ds.sizes["time"] <= 411
+    assert ds.attrs["status"] == "failed"
+
+
+def test_cli_run_writes_the_icd_files(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert cli.main(["run", "paper", "--duration", "2", "--seed", "3", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "uplink jitter" in printed and "downlink inertial jitter" in printed
+    summary = json.loads((out / "summary.json").read_text())
+    assert list(summary)[: len(R.SUMMARY_KEYS)] == list(R.SUMMARY_KEYS)
+    assert summary["seed"] == 3 and summary["duration_s"] == pytest.approx(2.0)
+    ds = R.open_timeseries(out / "timeseries.nc")
+    for name in ("mode", "uplink_true", "uplink_est", "uplink_ref", "downlink_true", "downlink_est",
+                 "downlink_ref", "downlink_inertial", "uplink_valid", "uplink_flux", "basebody_angle"):
+        assert name in ds
+    assert ds.sizes["time"] == 2000
+    for fig in ("figure5a.png", "figure5b.png", "figure6a.png", "figure6b.png"):
+        assert (out / fig).stat().st_size > 1000
