@@ -440,33 +440,42 @@ class CoSimulation:
             pending_number = 0
             n_events = 0
             progress_every = max(1, n // 200)
+            # Views and rows made once: the loop only copies into them.
+            lvdt, g_angle, g_rate, optics = pout[4:10], pout[0:2], pout[2:4], pout[10:16]
+            pin_env, pin_g, pin_v, pin_f = pin[0:10], pin[10:12], pin[12:18], pin[18:20]
+            env_in = np.ascontiguousarray(np.concatenate([q_k, w_k, dw_k], axis=1))
+            copyto = np.copyto
             for k in range(n):
                 tk = t[k]
                 # 1. flight software: plant outputs at t_k, the frame completed at t_k-1
                 fr = pending if k == frame_due else None
-                cmd = fsw.step(k, pout[4:10], pout[0:2], pout[2:4], fr)
-                if len(cmd.events) != n_events:
-                    events.extend(cmd.events[n_events:] if len(cmd.events) > n_events else cmd.events)
-                    n_events = len(cmd.events)
-                # 2. record the state at t_k
-                rec.mode[k] = cmd.mode
-                rec.uplink_valid[k] = cmd.uplink_valid
-                rec.downlink_on[k] = cmd.downlink_on
-                if fr is not None:
-                    rec.frame[k] = pending_number
-                elif k:
-                    rec.frame[k] = rec.frame[k - 1]
-                rec.uplink_true[k] = pout[10:12]
-                rec.downlink_true[k] = pout[12:14]
-                rec.downlink_inertial[k] = pout[14:16]
-                rec.uplink_est[k] = cmd.uplink_est
-                rec.uplink_ref[k] = cmd.uplink_ref
-                rec.downlink_est[k] = cmd.downlink_est
-                rec.downlink_ref[k] = cmd.downlink_ref
+                cmd = fsw.step(k, lvdt, g_angle, g_rate, fr)
+                # 2. record the state at t_k; the frame-rate outputs change only when a frame arrives
+                #    (pysim.control), so they are written then and held by Recorder.fill_forward
+                optics_row = rec.optics[k]
+                copyto(optics_row, optics)
+                if fr is not None or k == 0:
+                    rec.sampled[k] = True
+                    rec.mode[k] = cmd.mode
+                    rec.uplink_valid[k] = cmd.uplink_valid
+                    rec.downlink_on[k] = cmd.downlink_on
+                    rec.frame[k] = pending_number if fr is not None else 0
+                    rec.uplink_est[k] = cmd.uplink_est
+                    rec.uplink_ref[k] = cmd.uplink_ref
+                    rec.downlink_est[k] = cmd.downlink_est
+                    rec.downlink_ref[k] = cmd.downlink_ref
+                    if len(cmd.events) != n_events:
+                        events.extend(cmd.events[n_events:] if len(cmd.events) > n_events else cmd.events)
+                        n_events = len(cmd.events)
+                    if sc.stop_at_mode3 and cmd.mode == 3:
+                        rec.n = k + 1
+                        break
                 rec.n = k + 1
                 # 3. plant over [t_k, t_k+1]
-                pin[0:4], pin[4:7], pin[7:10] = q_k[k], w_k[k], dw_k[k]
-                pin[10:12], pin[12:18], pin[18:20] = cmd.gimbal_tau, cmd.voicecoil_f, cmd.fsm_tau
+                copyto(pin_env, env_in[k])
+                copyto(pin_g, cmd.gimbal_tau)
+                copyto(pin_v, cmd.voicecoil_f)
+                copyto(pin_f, cmd.fsm_tau)
                 p_in.set()
                 self.plant.do_step(tk, h)
                 p_out.get()
@@ -491,8 +500,6 @@ class CoSimulation:
                     last_frame = now
                 if progress is not None and k % progress_every == 0:
                     progress(k, n)
-                if sc.stop_at_mode3 and cmd.mode == 3:
-                    break
         except FmuError as e:
             wall = _time.perf_counter() - wall0
             message = f"simulation failed at step {k} (t = {t[k]:.6f} s): {e}"
@@ -500,7 +507,7 @@ class CoSimulation:
             raise SimulationError(message, result) from None
         wall = _time.perf_counter() - wall0
         if progress is not None:
-            progress(n, n)
+            progress(rec.n, rec.n)
         return self._result(sc, rec, t0, h, attrs, events, layouts, wall)
 
     def _result(self, sc, rec, t0, h, attrs, events, layouts, wall, error=None) -> Result:
@@ -510,6 +517,7 @@ class CoSimulation:
         for mode, lay in layouts.items():
             attrs[f"windows_mode{mode}_x0"] = lay[:64]
             attrs[f"windows_mode{mode}_y0"] = lay[64:]
+        rec.fill_forward()
         ds = rec.to_dataset(t0, h, attrs)
         summary = summarize(ds, scenario=sc.name, seed=sc.seed, wall_time_s=wall, settle_s=sc.analysis.settle_s,
                             requirements=sc.requirement_limits(), psd_nperseg=sc.analysis.psd_nperseg, events=ev)

@@ -58,15 +58,31 @@ class Recorder:
         self.uplink_valid = np.zeros(n, np.int8)
         self.downlink_on = np.zeros(n, np.int8)
         self.frame = np.zeros(n, np.int32)  # detector frame the flight software processed at this step
-        self.uplink_true = np.full((n, 2), nan)
+        # The plant's optics outputs, one row copy per step: uplink x, y, downlink x, y, az, el.
+        self.optics = np.full((n, 6), nan)
+        self.uplink_true = self.optics[:, 0:2]
+        self.downlink_true = self.optics[:, 2:4]
+        self.downlink_inertial = self.optics[:, 4:6]
         self.uplink_est = np.full((n, 2), nan)
         self.uplink_ref = np.full((n, 2), nan)
-        self.downlink_true = np.full((n, 2), nan)
         self.downlink_est = np.full((n, 2), nan)
         self.downlink_ref = np.full((n, 2), nan)
-        self.downlink_inertial = np.full((n, 2), nan)
         self.uplink_flux = np.full(n, nan)
         self.basebody_angle = np.full((n, 3), nan)
+        #: rows where the frame-rate values (mode, flags, estimates, references, frame) were written;
+        #: :meth:`fill_forward` holds them in the rows between
+        self.sampled = np.zeros(n, bool)
+
+    def fill_forward(self) -> None:
+        """Hold each frame-rate value from its last sampled row over the rows that follow it."""
+        n = self.n
+        if n == 0:
+            return
+        rows = np.arange(n)
+        idx = np.maximum.accumulate(np.where(self.sampled[:n], rows, 0))
+        for a in (self.mode, self.uplink_valid, self.downlink_on, self.frame, self.uplink_est,
+                  self.uplink_ref, self.downlink_est, self.downlink_ref):
+            a[:n] = a[idx]
 
     def to_dataset(self, t0: float, h: float, attrs: dict[str, Any] | None = None) -> xr.Dataset:
         """Return the filled rows as the Dataset of ICD.md ``timeseries.nc``.

@@ -56,6 +56,7 @@ def make_synthetic_run(*, seed=0, n_steps=40000, h=1e-3, spf=10, t_mode2=2.0, t_
     rec.uplink_flux[:] = 1e5
     rec.basebody_angle[:] = 1e-4
     rec.n = n_steps
+    rec.sampled[:] = True
     x0 = np.repeat(np.arange(8) * 16 + 6, 8)
     y0 = np.tile(np.arange(8) * 16 + 6, 8)
     attrs = {"scenario": "synthetic", "seed": seed, "h_s": h, "steps_per_frame": spf, "t0_s": 0.0,

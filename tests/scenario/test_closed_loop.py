@@ -165,3 +165,34 @@ def test_cli_run_writes_the_icd_files(tmp_path, capsys):
     assert ds.sizes["time"] == 2000
     for fig in ("figure5a.png", "figure5b.png", "figure6a.png", "figure6b.png"):
         assert (out / fig).stat().st_size > 1000
+
+
+def test_recording_holds_exactly_the_commands_of_every_step(monkeypatch):
+    # The recorder writes the frame-rate outputs only when a frame arrives and holds them in between;
+    # compare with a copy taken after every single flight-software step.
+    seen = []
+    original = master.CoSimulation.make_flight_software
+
+    class Spy:
+        def __init__(self, inner):
+            self.inner = inner
+
+        def reset(self, *a, **k):
+            return self.inner.reset(*a, **k)
+
+        def step(self, k, *args):
+            c = self.inner.step(k, *args)
+            seen.append((c.mode, c.uplink_valid, c.downlink_on, *c.uplink_est, *c.uplink_ref,
+                         *c.downlink_est, *c.downlink_ref))
+            return c
+
+    monkeypatch.setattr(master.CoSimulation, "make_flight_software",
+                        lambda self, sc, p: Spy(original(self, sc, p)))
+    res = pysim.run("paper", duration=15.0)
+    ds = res.dataset
+    got = np.column_stack([ds["mode"], ds["uplink_valid"], ds["downlink_on"], ds["uplink_est"],
+                           ds["uplink_ref"], ds["downlink_est"], ds["downlink_ref"]])
+    want = np.array(seen, dtype=float)
+    assert got.shape == want.shape
+    np.testing.assert_array_equal(got, want)
+    assert set(np.unique(ds["mode"].values)) == {1, 2, 3}  # the check spans every mode
