@@ -23,7 +23,7 @@ MODE_COLORS = {1: "0.92", 2: "#fff3d6", 3: "#e3f4e3"}
 
 
 def _figure(rows: int = 1, height: float = 4.0) -> tuple[Figure, list]:
-    fig = Figure(figsize=(7.5, height * rows), layout="constrained")
+    fig = Figure(figsize=(9.0, height * rows), layout="constrained")
     FigureCanvasAgg(fig)
     axes = [fig.add_subplot(rows, 1, i + 1) for i in range(rows)]
     return fig, axes
@@ -106,7 +106,7 @@ def figure5b(ds: xr.Dataset, settle_s: float, summary: dict[str, Any] | None = N
         t3 = R.mode_entry_time(ds, 3)
         if t3 is not None:
             ax.axvline(t3 + settle_s, color="k", ls="--", lw=0.8, label="settled")
-        ax.legend(fontsize=8, loc="upper right")
+        ax.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
     bottom.set_xlabel("time [s]")
     fig.suptitle("Figure 5b: focal-plane jitter after each loop closes")
     return fig
@@ -123,7 +123,7 @@ def figure6a(ds: xr.Dataset, settle_s: float) -> Figure:
         top.plot(t, ang[:, a], lw=0.7, label=name)
     top.set_ylabel("inertial direction [urad]")
     top.set_title("all modes", fontsize=10)
-    top.legend(fontsize=8, loc="upper right")
+    top.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
     mask = R.analysis_mask(ds, settle_s)
     bottom.set_title("mode 3 after settling, offset and drift removed", fontsize=10)
     bottom.set_ylabel("jitter [urad]")
@@ -135,7 +135,7 @@ def figure6a(ds: xr.Dataset, settle_s: float) -> Figure:
         sig = R.inertial_jitter_urad(ds["downlink_inertial"].values, mask)
         for a, name in enumerate(("az", "el")):
             bottom.plot(t[mask], det[:, a], lw=0.6, label=f"{name}: {sig[a]:.2f} urad 1-sigma")
-        bottom.legend(fontsize=8, loc="upper right")
+        bottom.legend(fontsize=8, loc="center left", bbox_to_anchor=(1.0, 0.5))
     else:
         bottom.text(0.5, 0.5, "no settled mode 3 data", transform=bottom.transAxes, ha="center")
     fig.suptitle("Figure 6a: inertial motion of the downlink beam")
@@ -151,7 +151,7 @@ def figure6b(ds: xr.Dataset, settle_s: float, nperseg: int = 256) -> Figure:
     if mean is None:
         ax.text(0.5, 0.5, "not enough settled mode 3 frames", transform=ax.transAxes, ha="center")
     else:
-        inner = f > 0
+        inner = (f > 0) & (f < fs / 2)  # DC and Nyquist bins are not one-sided estimates
         for a, name in enumerate("xy"):
             line, = ax.loglog(f[inner], p[inner, a], lw=0.8, label=f"{name}")
             ax.axhline(mean[a], color=line.get_color(), ls="--", lw=0.8,

@@ -41,20 +41,22 @@ def test_paper_meets_the_pointing_requirements(paper):
 
 
 def test_centroid_noise_is_white_within_the_loop_band(paper):
+    # Section 4 / Figure 6b: the centroid noise is white. Within the uplink loop's band (the paper's
+    # 5 Hz) the lower and upper halves of the PSD agree, and their level is the one the summary reports.
     ds = paper.dataset
     mask = R.analysis_mask(ds, float(ds.attrs["settle_s"]))
     noise = R.centroid_noise_px(ds, mask)
     fs = 1.0 / (float(ds.attrs["h_s"]) * int(ds.attrs["steps_per_frame"]))
-    f, p, mean = R.centroid_noise_psd(noise, fs, nperseg=64)
-    # White: the PSD averaged over 0.5-5 Hz and over 5-15 Hz agree. Each average has a relative
-    # spread of about 1/sqrt(bins x segments); allow 4 of them plus 10 % for the spot's sub-pixel
-    # granularity (section 4).
-    n_seg = 2 * noise.shape[0] / 64
+    nperseg = 256
+    f, p, mean = R.centroid_noise_psd(noise, fs, nperseg=nperseg)
+    segments = 2 * noise.shape[0] / nperseg - 1  # Hann, half overlap
+    lo, hi = (f > 0) & (f < 2.5), (f >= 2.5) & (f < 5.0)
+    # each bin's estimate has a relative spread of about 1/sqrt(segments); 3 sigma on the ratio
+    tol = 3.0 * math.sqrt(1.0 / (lo.sum() * segments) + 1.0 / (hi.sum() * segments))
     for a in range(2):
-        lo = p[(f >= 0.5) & (f < 5.0), a]
-        hi = p[(f >= 5.0) & (f < 15.0), a]
-        spread = 4.0 / math.sqrt(min(lo.size, hi.size) * n_seg)
-        assert abs(lo.mean() / hi.mean() - 1.0) < spread + 0.10
+        assert abs(p[lo, a].mean() / p[hi, a].mean() - 1.0) < tol
+        band = p[lo | hi, a].mean()
+        assert band == pytest.approx(mean[a], rel=0.25)
 
 
 def test_noise_share_agrees_with_sqrt_psd_times_bandwidth(paper):
