@@ -8,6 +8,7 @@
 
 #include "pysim/detector/array.hpp"
 #include "pysim/detector/counters.hpp"
+#include "pysim/detector/random.hpp"
 
 namespace py = pybind11;
 using namespace pysim::detector;
@@ -102,6 +103,7 @@ py::dict simulate(const ArrayParams& p, py::object ux, py::object uy, py::object
     double* v = V.mutable_data() + f * width;
     double* sp = S.mutable_data() + f * width;
     const uint64_t frame = frame0 + static_cast<uint64_t>(f);
+    PoissonCache cache;
     auto one = [&](int pixel, py::ssize_t o) {
       if (expected) {
         const PixelMeans m = integ.means(model, pixel);
@@ -109,7 +111,7 @@ py::dict simulate(const ArrayParams& p, py::object ux, py::object uy, py::object
         v[o] = m.V();
         sp[o] = m.S();
       } else {
-        integ.draw(model, frame, pixel, u[o], v[o], sp[o]);
+        integ.draw(model, frame, pixel, u[o], v[o], sp[o], cache);
       }
     };
     if (windows) {

@@ -298,3 +298,25 @@ TEST(DetectorArray, CountsDependOnlyOnSeedFrameAndPixel) {
   a.clear();
   EXPECT_NEAR(a.means(m, 64 * kSide + 64).S(), 0.0, 0.0);
 }
+
+TEST(DetectorArray, IntegrationSavesAndRestoresExactly) {
+  ArrayParams p;
+  p.seed = 8;
+  const ArrayModel m(p);
+  Integration a;
+  SpotInputs in;
+  in.uplink_flux = 3e4;
+  in.downlink_flux = 1e5;
+  for (int s = 0; s < 4; ++s) {
+    in.uplink_x = 50 + 0.3 * s;
+    a.add_step(m, in, s * 1e-3, s * 1e-3 + 1e-3);
+  }
+  std::vector<double> state;
+  a.save(state);
+  Integration b;
+  ASSERT_TRUE(b.restore(state.data(), state.size()));
+  for (int pix : {0, 64 * kSide + 50, 64 * kSide + 51, 90 * kSide + 90})
+    for (int c = 0; c < kClasses; ++c) EXPECT_EQ(a.means(m, pix).n[c], b.means(m, pix).n[c]);
+  EXPECT_FALSE(b.restore(state.data(), state.size() - 1));
+  EXPECT_EQ(b.integrated_time(), 0.0);  // a failed restore leaves an empty frame
+}

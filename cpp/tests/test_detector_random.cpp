@@ -97,3 +97,16 @@ TEST(DetectorRandom, PoissonLargeMeansMoments) {
   EXPECT_EQ(poisson(g, 0.0), 0u);
   EXPECT_EQ(poisson(g, -1.0), 0u);
 }
+
+TEST(DetectorRandom, ResultsDoNotDependOnTheCache) {
+  // The same (stream, mean) gives the same variate whether the cache holds that mean's table, another
+  // mean's, or nothing: the readout order of windows can never change a pixel's counts.
+  const double means[] = {2.5, 2.5, 25.0, 63.9, 2.5, 64.0, 300.0, 25.0, 0.01, 25.0};
+  PoissonCache shared;
+  for (int rep = 0; rep < 200; ++rep)
+    for (int i = 0; i < 10; ++i) {
+      Stream a(stream_key(3, rep, i)), b(stream_key(3, rep, i));
+      PoissonCache fresh;
+      ASSERT_EQ(poisson(a, means[i], shared), poisson(b, means[i], fresh)) << rep << " " << means[i];
+    }
+}

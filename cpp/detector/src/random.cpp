@@ -1,5 +1,6 @@
 #include "pysim/detector/random.hpp"
 
+#include <algorithm>
 #include <cmath>
 
 namespace pysim::detector {
@@ -19,40 +20,65 @@ double log_factorial(uint64_t k) {
          r * (1.0 / 12.0 - r2 * (1.0 / 360.0 - r2 * (1.0 / 1260.0 - r2 * (1.0 / 1680.0))));
 }
 
-uint64_t poisson(Stream& g, double mean) {
+uint64_t poisson(Stream& g, double mean, PoissonCache& c) {
+  constexpr double kInversionLimit = 64.0;  // exp(-64) ~ 1.6e-28: far from underflow
   if (!(mean > 0.0)) return 0;
-  if (mean < 10.0) {
-    // Inversion: the smallest k with F(k) > u. At most a few dozen terms for mean < 10; the loop also ends
-    // if the terms underflow before the rounded CDF passes u (u within 1e-16 of 1).
+  if (mean != c.mean) {
+    c.mean = mean;
+    c.n = 0;
+    if (mean >= kInversionLimit) {
+      c.loglam = std::log(mean);
+      c.b = 0.931 + 2.53 * std::sqrt(mean);
+      c.a = -0.059 + 0.02483 * c.b;
+      c.inv_alpha = 1.1239 + 1.1328 / (c.b - 3.4);
+      c.vr = 0.9277 - 3.6224 / (c.b - 2.0);
+    }
+  }
+  if (mean < kInversionLimit) {
+    // Inversion. The table holds the CDF values already built for this mean; they are the same numbers the
+    // recurrence gives, so looking up and extending give identical results.
     const double u = g.uniform();
-    double p = std::exp(-mean);
-    double F = p;
-    uint64_t k = 0;
+    if (c.n == 0) {
+      c.p_last = std::exp(-mean);
+      c.F[0] = c.p_last;
+      c.n = 1;
+    }
+    if (u < c.F[c.n - 1]) {
+      // The smallest k < n with F[k] > u, searched from the mode (a standard deviation away on average).
+      int k = std::min(c.n - 1, static_cast<int>(mean));
+      if (c.F[k] > u) {
+        while (k > 0 && c.F[k - 1] > u) --k;
+      } else {
+        while (c.F[k] <= u) ++k;
+      }
+      return static_cast<uint64_t>(k);
+    }
+    uint64_t k = static_cast<uint64_t>(c.n - 1);
+    double p = c.p_last, F = c.F[c.n - 1];
+    // Ends when F passes u, or if the terms underflow before the rounded CDF does (u within 1e-16 of 1).
     while (u >= F && p > 0.0) {
       ++k;
       p *= mean / static_cast<double>(k);
       F += p;
+      if (k < static_cast<uint64_t>(PoissonCache::kTable)) {
+        c.F[k] = F;
+        c.n = static_cast<int>(k) + 1;
+        c.p_last = p;
+      }
     }
     return k;
   }
   // PTRS (Hoermann 1993): a transformed-rejection envelope around the Poisson mass function with a squeeze
   // that accepts most candidates without evaluating the mass function.
-  const double slam = std::sqrt(mean);
-  const double loglam = std::log(mean);
-  const double b = 0.931 + 2.53 * slam;
-  const double a = -0.059 + 0.02483 * b;
-  const double log_inv_alpha = std::log(1.1239 + 1.1328 / (b - 3.4));
-  const double vr = 0.9277 - 3.6224 / (b - 2.0);
   for (;;) {
     const double u = g.uniform() - 0.5;
     const double v = g.uniform();
     const double us = 0.5 - std::fabs(u);
-    const double kf = std::floor((2.0 * a / us + b) * u + mean + 0.43);
-    if (us >= 0.07 && v <= vr) return static_cast<uint64_t>(kf);
+    const double kf = std::floor((2.0 * c.a / us + c.b) * u + mean + 0.43);
+    if (us >= 0.07 && v <= c.vr) return static_cast<uint64_t>(kf);
     if (kf < 0.0 || (us < 0.013 && v > us)) continue;
     const auto k = static_cast<uint64_t>(kf);
-    if (std::log(v) + log_inv_alpha - std::log(a / (us * us) + b) <= -mean + kf * loglam - log_factorial(k))
-      return k;
+    if (std::log(v * c.inv_alpha / (c.a / (us * us) + c.b)) <= -mean + kf * c.loglam - log_factorial(k)) return k;
   }
 }
 

@@ -17,6 +17,7 @@
 #include <vector>
 
 #include "pysim/detector/counters.hpp"
+#include "pysim/detector/random.hpp"
 
 namespace pysim::detector {
 
@@ -105,8 +106,14 @@ class Integration {
 
   //! Expected class counts of a pixel over the frame so far.
   PixelMeans means(const ArrayModel& m, int pixel) const;
-  //! Draws the counts of one pixel: U, V, S [counts] from the stream of (seed, frame, pixel).
-  void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S) const;
+  //! Draws the counts of one pixel: U, V, S [counts] from the stream of (seed, frame, pixel). `cache` (any,
+  //! e.g. one per frame) only saves time.
+  void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S,
+            PoissonCache& cache) const;
+  void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S) const {
+    PoissonCache cache;
+    draw(m, frame, pixel, U, V, S, cache);
+  }
   //! Reads 64 subwindows in ICD order (index 16 k + 4 i + j): a window with x0 < 0 reads 0. Every other
   //! window must lie inside the array (check_windows). Does not allocate.
   void read_windows(const ArrayModel& m, uint64_t frame, const int32_t* x0, const int32_t* y0, double* U,

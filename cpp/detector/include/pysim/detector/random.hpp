@@ -60,9 +60,26 @@ class Stream {
 //! log(k!) for k >= 0: a product for small k, the Stirling series of lgamma(k + 1) beyond (error < 1e-12).
 double log_factorial(uint64_t k);
 
-//! One Poisson variate of the given mean (>= 0, finite): inversion by sequential search below a mean of 10,
-//! Hoermann's transformed rejection with squeeze (PTRS, Insurance: Math. Econ. 12, 1993) from 10 up. Both are
-//! exact samplers: the distribution is Poisson up to floating-point rounding.
-uint64_t poisson(Stream& g, double mean);
+//! Work kept between draws of the same mean: a frame's background pixels share their class means, so most
+//! draws reuse the inversion table (or the PTRS constants) of the previous one. Purely a speed-up: a draw's
+//! result depends only on the stream and the mean, never on the cache's contents.
+struct PoissonCache {
+  static constexpr int kTable = 256;
+  double mean = -1.0;
+  int n = 0;                 // inversion: F[0..n) computed for `mean`
+  double p_last = 0.0;       // P(K = n - 1)
+  double F[kTable];          // P(K <= k)
+  double loglam = 0.0, a = 0.0, b = 0.0, inv_alpha = 0.0, vr = 0.0;  // PTRS constants
+};
+
+//! One Poisson variate of the given mean (>= 0, finite): inversion (the smallest k with F(k) > u, F built by
+//! the recurrence p_k = p_(k-1) mean / k) below a mean of 64, Hoermann's transformed rejection with squeeze
+//! (PTRS, Insurance: Math. Econ. 12, 1993) from 64 up. Both are exact samplers: the distribution is Poisson
+//! up to floating-point rounding.
+uint64_t poisson(Stream& g, double mean, PoissonCache& cache);
+inline uint64_t poisson(Stream& g, double mean) {
+  PoissonCache c;
+  return poisson(g, mean, c);
+}
 
 }  // namespace pysim::detector
