@@ -198,3 +198,20 @@ def test_recording_holds_exactly_the_commands_of_every_step(monkeypatch):
     assert got.shape == want.shape
     np.testing.assert_array_equal(got, want)
     assert set(np.unique(ds["mode"].values)) == {1, 2, 3}  # the check spans every mode
+
+
+def test_validate_checks_the_installed_fmus(capsys, monkeypatch):
+    assert cli.main(["validate"]) == 0
+    out = capsys.readouterr().out
+    assert out.count("): OK  ") == 4 and "short closed-loop run (0.200 s of paper): OK" in out
+    # a missing FMU is reported and fails the check
+    real = pysim.fmu_path
+
+    def missing(name, fmi_version=2):
+        if name == "PhotonCountingDetector" and fmi_version == 3:
+            raise FileNotFoundError("fmu_path: PhotonCountingDetector-fmi3.fmu is not installed")
+        return real(name, fmi_version)
+
+    monkeypatch.setattr(pysim, "fmu_path", missing)
+    assert cli.main(["validate"]) == 1
+    assert "PhotonCountingDetector (FMI 3): MISSING" in capsys.readouterr().out
