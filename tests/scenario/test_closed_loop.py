@@ -68,9 +68,18 @@ def test_noise_share_agrees_with_sqrt_psd_times_bandwidth(paper):
     measured = R.noise_driven_jitter_urad(ds, mask, nperseg=64)
     assert measured is not None
     psd = paper.summary["centroid_noise_psd_urad2_per_hz"]
+    # The loops' own noise-equivalent bandwidths, integral |T|^2 df of the designs (pysim.control).
+    from pysim.control import FlightSoftware
+
+    sc = S.load_scenario("paper")
+    fsw = FlightSoftware(sc.control, *master.plant_matrices(sc), sc.rates.h_s, sc.rates.steps_per_frame,
+                         master.ProcessingAdapter(sc.processing))
+    pitch, yaw = fsw.designs.uplink_loops()  # pitch moves the spot in y, yaw in x (section 2.2)
+    design_bw = {0: yaw.noise_bandwidth_hz(), 1: pitch.noise_bandwidth_hz()}
     for a in range(2):
-        predicted = math.sqrt(psd[a] * 5.0)
-        assert measured[a] == pytest.approx(predicted, rel=0.30)
+        for bandwidth in (5.0, design_bw[a]):
+            predicted = math.sqrt(psd[a] * bandwidth)
+            assert measured[a] == pytest.approx(predicted, rel=0.30), (a, bandwidth)
         assert measured[a] <= paper.summary["uplink_jitter_urad"][a] * 1.05
 
 
