@@ -21,7 +21,6 @@ from __future__ import annotations
 import argparse
 import time
 
-import pysim
 from pysim import master, scenario as S
 
 

@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any, Callable, Sequence
 
 import numpy as np
+from fmpy.fmi2 import fmi2CallbackLoggerTYPE
 
 from .results import Recorder, Result, summarize
 
@@ -57,25 +58,13 @@ def _log_message(env, instance_name, status, category, message):
     if env:
         # env points at the instance's py_object cell, which holds its log list
         ctypes.cast(env, ctypes.POINTER(ctypes.py_object)).contents.value.append((int(status), text))
-    else:  # an FMU instantiated by someone else through fmpy's shared logger proxy
+    else:  # an FMU instantiated elsewhere with fmpy's default callbacks (no environment pointer)
         label = _STATUS[status] if 0 <= status < len(_STATUS) else str(status)
         print(f"[{label}] {text}")
 
 
-def _make_logger():
-    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
-
-    return fmi2CallbackLoggerTYPE(_log_message)
-
-
-_LOGGER = None  # the ctypes callback object, created on first use and never changed afterwards
-
-
-def _logger():
-    global _LOGGER
-    if _LOGGER is None:
-        _LOGGER = _make_logger()
-    return _LOGGER
+#: The ctypes callback object: made once, never changed (it must outlive every instance using it).
+_LOGGER = fmi2CallbackLoggerTYPE(_log_message)
 
 
 def _claim_logger_proxy() -> None:
@@ -88,7 +77,7 @@ def _claim_logger_proxy() -> None:
     from fmpy.logging import addLoggerProxy
 
     scratch = fmi2CallbackFunctions()
-    scratch.logger = _logger()
+    scratch.logger = _LOGGER
     addLoggerProxy(ctypes.byref(scratch))
 
 
@@ -119,7 +108,7 @@ class FmuSlave:
         self.log: list[tuple[int, str]] = []
         self._log_ref = ctypes.py_object(self.log)  # kept alive as long as the instance
         cb = fmi2CallbackFunctions()
-        cb.logger = _logger()
+        cb.logger = _LOGGER
         cb.allocateMemory = defaultCallbacks.allocateMemory
         cb.freeMemory = defaultCallbacks.freeMemory
         cb.componentEnvironment = ctypes.cast(ctypes.pointer(self._log_ref), ctypes.c_void_p).value
@@ -129,7 +118,12 @@ class FmuSlave:
         self.fmu = FMU2Slave(guid=self.md.guid, unzipDirectory=self._unzip,
                              modelIdentifier=self.md.coSimulation.modelIdentifier,
                              instanceName=instance_name)
-        self.fmu.instantiate(callbacks=cb, loggingOn=False)
+        try:
+            self.fmu.instantiate(callbacks=cb, loggingOn=False)
+        except Exception as e:  # fmpy raises a bare Exception; add what the FMU logged
+            self._finalizer()
+            raise FmuError(f"{instance_name} ({self.path.name}): fmi2Instantiate failed ({e})",
+                           self.log_text()) from None
         self.component = self.fmu.component
         self.used = False
         # The raw ctypes functions: fmpy's Python wrappers only add a status check, done here.

@@ -29,7 +29,6 @@ from __future__ import annotations
 import dataclasses
 import math
 import tomllib
-import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -288,15 +287,6 @@ def _convert(value: Any, tp: Any, meta: dict, where: str) -> Any:
         raise ScenarioError(f"{where} = {value!r}: expected {expected}")
 
     origin = typing.get_origin(tp)
-    if origin in (typing.Union, types.UnionType):
-        options = [a for a in typing.get_args(tp) if a is not type(None)]
-        errors = []
-        for option in options:
-            try:
-                return _convert(value, option, meta, where)
-            except ScenarioError as e:
-                errors.append(str(e))
-        fail(" or ".join(_type_name(o) for o in options))
     if tp is bool:
         if not isinstance(value, bool):
             fail("true or false")
