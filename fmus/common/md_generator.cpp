@@ -2,6 +2,7 @@
 // Usage: <model>_mdgen 2|3 <output file>. Value references follow fmi2_wrapper.cpp / fmi3_wrapper.cpp.
 #include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <fstream>
 #include <iostream>
 #include <set>
@@ -35,7 +36,11 @@ std::string number(double v, VarType type) {
   } else if (type == VarType::Boolean) {
     std::snprintf(buf, sizeof(buf), "%s", v != 0.0 ? "true" : "false");
   } else {
-    std::snprintf(buf, sizeof(buf), "%.17g", v);
+    // The shortest of %.15g..%.17g that reads back as the same double.
+    for (int digits = 15; digits <= 17; ++digits) {
+      std::snprintf(buf, sizeof(buf), "%.*g", digits, v);
+      if (std::strtod(buf, nullptr) == v) break;
+    }
   }
   return buf;
 }
