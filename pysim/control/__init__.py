@@ -31,7 +31,10 @@ keys; ``describe()`` lists every key with unit, range, source and default.
 The designs are objects too: ``fsw.designs`` (:class:`~pysim.control.design.Designs`) holds every
 :class:`~pysim.control.filters.DiscreteFilter` (continuous and discrete transfer functions,
 ``freqresp_c``/``freqresp_d``) and builds the sampled-data loops (``designs.all_loops()``) whose
-``margins()`` and ``closed_loop_poles()`` the tests check.
+``margins()``, ``closed_loop_poles()`` and ``noise_bandwidth_hz()`` the tests check;
+``full_plant_loops(fsw)`` closes the same filters around ``pysim._core``'s plant linearisation,
+``plant_model_from_core()`` reads the design-model numbers off it, and ``python -m pysim.control``
+prints the margins table of docs/control.md.
 """
 from __future__ import annotations
 
@@ -59,9 +62,10 @@ from .config import (
     describe,
     validate,
 )
-from .design import Designs, SampledLoop, design_controllers
+from .design import Designs, SampledLoop, design_controllers, margins_report
 from .filters import DiscreteFilter, Margins, bessel_profile, loop_margins
 from .flight import Commands, FlightSoftware, Frame
+from .linear_plant import core_linearization, full_plant_loops, plant_model_from_core
 from .processing import Processing, ProcessingResult
 from .spiral import Spiral
 
@@ -95,8 +99,12 @@ __all__ = [
     "UplinkLoopConfig",
     "bessel_profile",
     "config_from_dict",
+    "core_linearization",
     "describe",
     "design_controllers",
+    "full_plant_loops",
     "loop_margins",
+    "margins_report",
+    "plant_model_from_core",
     "validate",
 ]
