@@ -4,7 +4,8 @@ add_library(pysim_multibody STATIC
   src/model.cpp
   src/description.cpp
   src/algorithms.cpp
-  src/integrator.cpp)
+  src/integrator.cpp
+  src/fast_nvector.cpp)
 target_include_directories(pysim_multibody PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(pysim_multibody PUBLIC Eigen3::Eigen
   PRIVATE SUNDIALS::cvode_static SUNDIALS::nvecserial_static SUNDIALS::sunnonlinsolfixedpoint_static

@@ -23,6 +23,7 @@ void register_transceiver(py::module_& m) {
       .def_readwrite("uplink_direction_IF", &tr::PlantParams::uplink_direction_IF)
       .def_readwrite("rtol", &tr::PlantParams::rtol)
       .def_readwrite("atol", &tr::PlantParams::atol)
+      .def_readwrite("atol_v", &tr::PlantParams::atol_v)
       .def_readwrite("max_steps", &tr::PlantParams::max_steps)
       .def_readwrite("init_step", &tr::PlantParams::init_step)
       .def_readwrite("max_order", &tr::PlantParams::max_order)

@@ -2,6 +2,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <limits>
 
 #include "pysim/multibody/spatial.hpp"
 
@@ -57,10 +58,12 @@ TEST(Plucker, ForceAndMotionTransformsAreDual) {
   f << -0.5, 0.4, 0.2, 3.0, -1.0, 0.5;
   // power is frame independent: (X m) . (X* f) = m . f
   EXPECT_NEAR(X.apply_motion(m).dot(X.apply_force(f)), m.dot(f), 1e-14);
-  EXPECT_NEAR((X.inverse_apply_motion(X.apply_motion(m)) - m).norm(), 0.0, 1e-15);
-  EXPECT_NEAR((X.transpose_apply_force(X.apply_force(f)) - f).norm(), 0.0, 1e-15);
-  EXPECT_NEAR((X.matrix() * m - X.apply_motion(m)).norm(), 0.0, 1e-15);
-  EXPECT_NEAR((X.matrix().transpose() * f - X.transpose_apply_force(f)).norm(), 0.0, 1e-15);
+  // round trips and the 6x6 matrix agree to rounding: a few ulps of entries of size ~3
+  const double tol = 16 * 3.0 * std::numeric_limits<double>::epsilon();
+  EXPECT_NEAR((X.inverse_apply_motion(X.apply_motion(m)) - m).norm(), 0.0, tol);
+  EXPECT_NEAR((X.transpose_apply_force(X.apply_force(f)) - f).norm(), 0.0, tol);
+  EXPECT_NEAR((X.matrix() * m - X.apply_motion(m)).norm(), 0.0, tol);
+  EXPECT_NEAR((X.matrix().transpose() * f - X.transpose_apply_force(f)).norm(), 0.0, tol);
   // translation only: a pure rotation about the old origin gains linear velocity -r x omega at the new one
   Transform T;
   T.r = Vec3(1, 0, 0);

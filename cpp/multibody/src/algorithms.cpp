@@ -193,8 +193,9 @@ void aba_passes(const Model& model, Data& data, const BaseMotion& base) {
   const int n = model.num_bodies();
   for (int i = 0; i < n; ++i) {
     const auto si = static_cast<size_t>(i);
+    const Body& b = model.body(i);
     data.IA[si] = data.I[si];
-    data.pA[si] = cross_force(data.v[si], data.I[si] * data.v[si]) - data.f_ext[si];
+    data.pA[si] = cross_force(data.v[si], inertia_times(b.mass, b.inertia, data.v[si])) - data.f_ext[si];
   }
   for (int i = n - 1; i >= 1; --i) {
     const Body& b = model.body(i);
@@ -277,7 +278,17 @@ void compute_forces(const Model& model, Data& data, ConstRef q, ConstRef v, Cons
     const Vec3 vP_B = data.v[B].tail<3>() + w_B.cross(e.location_b);
     // d(delta)/dt in A axes: relative velocity minus the turning of A's axes.
     const Vec3 ddelta = R_AB * vP_B - vP_A - w_A.cross(delta);
-    const Vec4 qr = quaternion_from_rotation(R_AB);  // w >= 0
+    // Relative attitude as a quaternion with w >= 0: for a free joint between A and B it is the joint's own
+    // coordinate (cheaper and exact); otherwise from the rotation matrix.
+    const Body& bb = model.body(e.body_b);
+    Vec4 qr;
+    if (bb.parent == e.body_a && bb.joint == JointType::Free) {
+      qr = q.segment<4>(bb.q_index + 3);
+      qr /= qr.norm();
+      if (qr[3] < 0.0) qr = -qr;
+    } else {
+      qr = quaternion_from_rotation(R_AB);
+    }
     const Vec3 eps = qr.head<3>();
     const Mat3 G = qr[3] * Mat3::Identity() + skew(eps);  // d(2 eps)/dt = G omega_rel (body B axes)
     const Vec3 phi = 2.0 * eps;
@@ -285,8 +296,9 @@ void compute_forces(const Model& model, Data& data, ConstRef q, ConstRef v, Cons
     Vec6 e6, de6;
     e6 << delta, phi;
     de6 << ddelta, G * w_rel_B;
-    const Vec6 y = e.stiffness * e6 + e.damping * de6;
-    data.potential_energy += 0.5 * e6.dot(e.stiffness * e6);
+    const Vec6 Ke = e.stiffness * e6;
+    const Vec6 y = Ke + e.damping * de6;
+    data.potential_energy += 0.5 * e6.dot(Ke);
     const Vec3 F = y.head<3>(), Mphi = y.tail<3>();
     // On B: -F at the point (B axes) and the torque conjugate to omega_rel; on A the reactions, applied at
     // the same place (the point fixed in B), so that the pair does no work except through e.
@@ -299,20 +311,27 @@ void compute_forces(const Model& model, Data& data, ConstRef q, ConstRef v, Cons
     data.f_ext[A].tail<3>() += F;
   }
 
+  // Point forces, accumulated per pair of bodies in A's axes about A's mass centre (n, f on B), then applied
+  // once: on B as (R_AB^T (n - p x f), R_AB^T f) about its mass centre (p: B's mass centre in A), on A as -(n, f).
   const auto& pfs = model.point_forces();
-  for (size_t k = 0; k < pfs.size(); ++k) {
-    const PointForce& e = pfs[k];
-    const double mag = point_force[static_cast<Eigen::Index>(k)];
-    const auto A = static_cast<size_t>(e.body_a), B = static_cast<size_t>(e.body_b);
+  size_t k = 0;
+  while (k < pfs.size()) {
+    const int a = pfs[k].body_a, b = pfs[k].body_b;
+    const auto A = static_cast<size_t>(a), B = static_cast<size_t>(b);
     const Mat3 R_AB = data.R_IF[A].transpose() * data.R_IF[B];
-    const Vec3 fA = e.direction_a * mag;  // on B, in A axes
-    const Vec3 fB = R_AB.transpose() * fA;
-    data.f_ext[B].head<3>() += e.location_b.cross(fB);
+    const Vec3 p = data.R_IF[A].transpose() * (data.r_IF[B] - data.r_IF[A]);
+    Vec3 n = Vec3::Zero(), f = Vec3::Zero();
+    for (; k < pfs.size() && pfs[k].body_a == a && pfs[k].body_b == b; ++k) {
+      const Vec3 F = pfs[k].direction_a * point_force[static_cast<Eigen::Index>(k)];
+      const Vec3 lA = p + R_AB * pfs[k].location_b;  // the point fixed in B, in A
+      n += lA.cross(F);
+      f += F;
+    }
+    const Vec3 fB = R_AB.transpose() * f;
+    data.f_ext[B].head<3>() += R_AB.transpose() * (n - p.cross(f));
     data.f_ext[B].tail<3>() += fB;
-    const Vec3 x_PB = data.r_IF[B] + data.R_IF[B] * e.location_b;
-    const Vec3 lA = data.R_IF[A].transpose() * (x_PB - data.r_IF[A]);
-    data.f_ext[A].head<3>() -= lA.cross(fA);
-    data.f_ext[A].tail<3>() -= fA;
+    data.f_ext[A].head<3>() -= n;
+    data.f_ext[A].tail<3>() -= f;
   }
 
   for (const Body& b : model.bodies()) {
@@ -339,7 +358,8 @@ const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& ba
       a += data.S[si].leftCols<N>() * qdd.segment<N>(b.v_index);
     });
     data.a[si] = a;
-    data.f[si] = data.I[si] * a + cross_force(data.v[si], data.I[si] * data.v[si]);
+    data.f[si] = inertia_times(b.mass, b.inertia, a) +
+                 cross_force(data.v[si], inertia_times(b.mass, b.inertia, data.v[si]));
     if (use_external_forces) data.f[si] -= data.f_ext[si];
   }
   for (int i = n - 1; i >= 1; --i) {

@@ -1,5 +1,7 @@
 #include "pysim/multibody/integrator.hpp"
 
+#include "fast_nvector.hpp"
+
 #include <cvode/cvode.h>
 #include <nvector/nvector_serial.h>
 #include <sundials/sundials_context.h>
@@ -46,6 +48,10 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
     error = "integrator option atol = " + std::to_string(options.atol) + ": expected a positive number";
     return nullptr;
   }
+  if (!(options.atol_v >= 0.0 && std::isfinite(options.atol_v))) {
+    error = "integrator option atol_v = " + std::to_string(options.atol_v) + ": expected a number >= 0";
+    return nullptr;
+  }
   if (options.max_steps <= 0) {
     error = "integrator option max_steps = " + std::to_string(options.max_steps) + ": expected a positive count";
     return nullptr;
@@ -65,11 +71,12 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
   }
   self->y_ = y;
   // Fused vector operations: fewer passes and calls per internal step (CVODE's per-step overhead is a
-  // few dozen operations on this short vector).
+  // few dozen operations on this short vector), then optimised implementations of them all.
   if (N_VEnableFusedOps_Serial(y, SUNTRUE) != 0) {
     error = "N_VEnableFusedOps_Serial failed";
     return nullptr;
   }
+  detail::use_fast_serial_ops(y);
   N_VConst(0.0, y);
   Eigen::Map<Eigen::VectorXd> ym(N_VGetArrayPointer(y), n);
   ym.head(model.nq()) = model.neutral();
@@ -87,7 +94,20 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
   if (!check(CVodeSetErrHandlerFn(mem, &Access::error_handler, self.get()), "CVodeSetErrHandlerFn")) return nullptr;
   if (!check(CVodeInit(mem, &Access::rhs, 0.0, y), "CVodeInit")) return nullptr;
   if (!check(CVodeSetUserData(mem, self.get()), "CVodeSetUserData")) return nullptr;
-  if (!check(CVodeSStolerances(mem, options.rtol, options.atol), "CVodeSStolerances")) return nullptr;
+  {
+    // Vector absolute tolerances: positions (m, rad, quaternion components) and rates (m/s, rad/s).
+    N_Vector abstol = N_VClone(y);
+    if (!abstol) {
+      error = "N_VClone failed";
+      return nullptr;
+    }
+    Eigen::Map<Eigen::VectorXd> a(N_VGetArrayPointer(abstol), n);
+    a.head(model.nq()).setConstant(options.atol);
+    a.tail(model.nv()).setConstant(options.atol_v > 0.0 ? options.atol_v : options.atol);
+    const int flag = CVodeSVtolerances(mem, options.rtol, abstol);  // CVODE copies the vector
+    N_VDestroy(abstol);
+    if (!check(flag, "CVodeSVtolerances")) return nullptr;
+  }
   if (!check(CVodeSetMaxNumSteps(mem, options.max_steps), "CVodeSetMaxNumSteps")) return nullptr;
   if (options.init_step > 0.0 && !check(CVodeSetInitStep(mem, options.init_step), "CVodeSetInitStep")) return nullptr;
   if (options.max_order > 0 && !check(CVodeSetMaxOrd(mem, options.max_order), "CVodeSetMaxOrd")) return nullptr;

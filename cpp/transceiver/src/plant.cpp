@@ -61,6 +61,7 @@ std::unique_ptr<Plant> Plant::create(const PlantParams& p, std::string& error) {
   multibody::IntegratorOptions o;
   o.rtol = p.rtol;
   o.atol = p.atol;
+  o.atol_v = p.atol_v;
   o.max_steps = p.max_steps;
   o.method = p.method;
   o.init_step = p.init_step;

@@ -22,7 +22,10 @@ enum class Method { Adams, BDF };
 
 struct IntegratorOptions {
   double rtol = 1e-9;       //!< [-] CVODE relative tolerance
-  double atol = 1e-12;      //!< [state units] CVODE absolute tolerance, all components
+  double atol = 1e-12;      //!< [m, rad] CVODE absolute tolerance of the position coordinates q
+  //! [m/s, rad/s] absolute tolerance of the rates v; 0: atol / (1 s), i.e. the same number. An error dv over a
+  //! step of length h moves q by dv h, so atol / h_step balances the two for steps of length h_step.
+  double atol_v = 0.0;
   long max_steps = 20000;   //!< CVODE internal steps allowed per communication step
   Method method = Method::Adams;  //!< Adams-Moulton with fixed-point iteration (non-stiff) or BDF + Newton
   double init_step = 0.0;   //!< [s] first internal step after each re-initialisation; 0: CVODE's estimate

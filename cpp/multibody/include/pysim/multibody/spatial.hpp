@@ -27,8 +27,14 @@ inline Mat3 skew(const Vec3& a) {
 
 //! Rotation matrix of an active rotation by angle about the unit axis u (Rodrigues): exp(skew(u) angle).
 inline Mat3 axis_angle(const Vec3& u, double angle) {
-  const Mat3 k = skew(u);
-  return Mat3::Identity() + std::sin(angle) * k + (1.0 - std::cos(angle)) * k * k;
+  // R = c 1 + s skew(u) + (1 - c) u u^T, written out (the hot path calls this for every pin axis).
+  const double s = std::sin(angle), c = std::cos(angle), t = 1.0 - c;
+  const double x = u.x(), y = u.y(), z = u.z();
+  Mat3 R;
+  R << c + t * x * x, t * x * y - s * z, t * x * z + s * y,  //
+      t * x * y + s * z, c + t * y * y, t * y * z - s * x,   //
+      t * x * z - s * y, t * y * z + s * x, c + t * z * z;
+  return R;
 }
 
 // ---- Quaternions [x, y, z, w], scalar last, passive (ICD.md) ----
@@ -157,6 +163,14 @@ inline Vec6 cross_force(const Vec6& v, const Vec6& f) {
   Vec6 out;
   out.head<3>() = v.head<3>().cross(f.head<3>()) + v.tail<3>().cross(f.tail<3>());
   out.tail<3>() = v.head<3>().cross(f.tail<3>());
+  return out;
+}
+
+//! I v for the spatial inertia at the mass centre diag(I_c, m 1): [I_c omega; m v].
+inline Vec6 inertia_times(double mass, const Mat3& inertia_c, const Vec6& v) {
+  Vec6 out;
+  out.head<3>() = inertia_c * v.head<3>();
+  out.tail<3>() = mass * v.tail<3>();
   return out;
 }
 

@@ -35,6 +35,7 @@ struct PlantParams {
   // CVODE tolerances. rtol 1e-9 keeps the integration error of a 1 ms step far below the LVDT noise (1 nm/rtHz)
   // and the 0.1 urad pointing scale; atol 1e-12 applies to every state (m, rad, m/s, rad/s, quaternion).
   double rtol = 1e-9, atol = 1e-12;
+  double atol_v = 0.0;  //!< [m/s, rad/s] absolute tolerance of the rates (0: atol)
   long max_steps = 20000;              //!< CVODE internal steps allowed per communication step
   multibody::Method method = multibody::Method::Adams;  //!< Adams: the plant is not stiff at 1 ms steps
   double init_step = 0.0;      //!< [s] CVODE's first step after each re-initialisation (0: CVODE's estimate)
