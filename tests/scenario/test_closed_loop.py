@@ -95,6 +95,18 @@ def test_same_seed_same_summary_bit_for_bit():
     assert not np.array_equal(a.dataset["uplink_true"].values, c.dataset["uplink_true"].values)
 
 
+def test_reset_instances_repeat_a_fresh_run_bit_for_bit():
+    # The Monte Carlo path resets the FMUs (fmi2Reset) instead of instantiating them again: a run after
+    # a reset must equal the same run on fresh instances.
+    sc = S.with_overrides(S.load_scenario("paper"), duration=2.0)
+    with master.CoSimulation() as sim:
+        first = sim.run(S.with_overrides(sc, seed=5))
+        sim.run(S.with_overrides(sc, seed=6))
+        again = sim.run(S.with_overrides(sc, seed=5))
+    for name in first.dataset.data_vars:
+        np.testing.assert_array_equal(first.dataset[name].values, again.dataset[name].values, err_msg=name)
+
+
 @pytest.mark.slow
 def test_monte_carlo_every_seed_acquires():
     # Acquisition only: each run stops when mode 3 is reached. The FMUs are instantiated once and
