@@ -444,7 +444,10 @@ def _to_netcdf(ds: xr.Dataset, path: Path) -> None:
             out.attrs[k] = ""
         elif isinstance(v, bool):
             out.attrs[k] = int(v)
-    out.to_netcdf(path, engine=netcdf_engine())
+    engine = netcdf_engine()
+    # netCDF-4 compresses losslessly: a 60 s run at 1 kHz shrinks several-fold.
+    encoding = {v: {"zlib": True, "complevel": 4} for v in out.data_vars} if engine == "h5netcdf" else None
+    out.to_netcdf(path, engine=engine, encoding=encoding)
 
 
 def _numeric_list(v: Any) -> bool:
