@@ -144,3 +144,39 @@ def test_energy_is_conserved_without_damping(core):
     # energy moved between kinetic and potential (not a trivial rest state)
     assert abs(mb.energy(model, integ.q, integ.v)[0] - kin0) > 1e-3 * E0
     assert worst < 1e-6
+
+
+def test_default_tolerances_are_accurate_enough(core):
+    """The default CVODE tolerances against a reference at rtol 1e-12: over 5 s of MRO-like base motion with
+    voice-coil and FSM inputs, the spots agree to 1e-4 px (0.8 nrad, 1/700 of the paper's 0.56 urad jitter) and
+    the LVDTs to 1e-10 m (1/200 of the noise per 1 ms sample, 22 nm)."""
+    tr = core.transceiver
+
+    def run(**tol):
+        p = tr.PlantParams()
+        p.lvdt_noise_density = 0.0
+        for k, v in tol.items():
+            setattr(p, k, v)
+        plant = tr.Plant(p)
+        u = tr.PlantInputs()
+        plant.initialize(0.0, u)
+        out = []
+        h = 1e-3
+        for k in range(5000):
+            t = k * h
+            w1, w2, w3 = 2 * np.pi * 0.02, 2 * np.pi * 0.3, 2 * np.pi * 35.0
+            u.w_BB_BB = np.array([2e-5 * np.sin(w1 * t) + 1e-7 * np.sin(w3 * t), 1e-5 * np.cos(w2 * t),
+                                  5e-6 * np.sin(w2 * t + 1)])
+            u.dw_BB_BB = np.array([2e-5 * w1 * np.cos(w1 * t) + 1e-7 * w3 * np.cos(w3 * t),
+                                   -1e-5 * w2 * np.sin(w2 * t), 5e-6 * w2 * np.cos(w2 * t + 1)])
+            u.voicecoil_f = 1e-4 * np.sin(0.7 * np.arange(1, 7) * t)
+            u.fsm_tau = 1e-8 * np.array([np.sin(2 * np.pi * 2 * t), np.cos(2 * np.pi * 1.3 * t)])
+            y = plant.step(t, h, u)
+            out.append(np.r_[y.uplink_x, y.uplink_y, y.downlink_x, y.downlink_y, y.lvdt_s])
+        return np.array(out)
+
+    ref = run(rtol=1e-12, atol=1e-16, atol_v=1e-16)
+    default = run()
+    assert np.max(np.abs(default[:, :4] - ref[:, :4])) < 1e-4
+    assert np.max(np.abs(default[:, 4:] - ref[:, 4:])) < 1e-10
+    assert np.ptp(ref[:, :4]) > 1.0  # the spots did move

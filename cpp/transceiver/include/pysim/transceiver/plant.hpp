@@ -32,10 +32,13 @@ struct PlantParams {
   double lvdt_noise_density = 1e-9;    //!< [m/sqrt(Hz)] white noise density of each LVDT (paper 2.1.1)
   uint64_t seed = 0;                   //!< seed of the LVDT noise
   Eigen::Vector3d uplink_direction_IF{0, 1, 0};  //!< [-] inertial unit line of sight to the uplink source
-  // CVODE tolerances. rtol 1e-9 keeps the integration error of a 1 ms step far below the LVDT noise (1 nm/rtHz)
-  // and the 0.1 urad pointing scale; atol 1e-12 applies to every state (m, rad, m/s, rad/s, quaternion).
+  // CVODE tolerances (docs/transceiver.md). atol [m, rad] on the positions: 1e-12 m is 1e-4 of the LVDT noise per
+  // 1 ms sample (22 nm) and 1e-12 rad is 1e-7 px on the focal plane. atol_v [m/s, rad/s] on the rates: an error
+  // of 1e-10 held over a 1 ms step moves a position by 1e-13, below atol. rtol 1e-9 bounds the relative error of
+  // large coordinates (gimbal angles). Measured against a 1e-12 reference over 20 s of MRO-like motion: below
+  // 1e-5 px and 2e-11 m.
   double rtol = 1e-9, atol = 1e-12;
-  double atol_v = 0.0;  //!< [m/s, rad/s] absolute tolerance of the rates (0: atol)
+  double atol_v = 1e-10;  //!< [m/s, rad/s] absolute tolerance of the rates (0: atol)
   long max_steps = 20000;              //!< CVODE internal steps allowed per communication step
   multibody::Method method = multibody::Method::Adams;  //!< Adams: the plant is not stiff at 1 ms steps
   double init_step = 0.0;      //!< [s] CVODE's first step after each re-initialisation (0: CVODE's estimate)
