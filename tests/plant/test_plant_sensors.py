@@ -58,6 +58,12 @@ def test_k_pose_recovers_a_small_pose(plant, scale):
         np.testing.assert_allclose(K @ s, pose, rtol=0, atol=1e-5 * np.max(np.abs(pose)))
 
 
+def test_collocation_makes_k_pose_the_transpose_of_k_vcf(plant):
+    """Collocated sensors measure along the coils' lines of action, so ds/du = (K_vcf^-1)^T and
+    K_pose = K_vcf^T: eq. 4 by central differences and eq. 5 by its formula agree (to the differencing error)."""
+    np.testing.assert_allclose(plant.K_pose(), plant.K_vcf().T, rtol=0, atol=1e-8 * np.max(np.abs(plant.K_vcf())))
+
+
 def test_k_vcf_is_the_inverse_of_eq5(plant):
     np.testing.assert_allclose(plant.K_vcf() @ plant.K_vcf_inverse(), np.eye(6), atol=1e-12)
     # eq. 5 columns: [u_k; (v_vc_pcm - v_body2joint) x u_k]
