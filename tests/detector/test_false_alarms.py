@@ -44,6 +44,23 @@ def background_frames():
     return {s: np.concatenate(z) for s, z in Z.items()}, raw
 
 
+@pytest.mark.parametrize("statistic", [proc.Statistic.SquareLaw, proc.Statistic.BackgroundRobust])
+def test_mean_and_variance_of_z_are_the_exact_ones(background_frames, statistic):
+    """Eq 22 uses E[Z] = 32 mu and sd[Z] = 8 mu (T_int = 4 N T_s). The exact counting model gives E[Z] = 32 mu
+    (0 for U^2 + V^2 - 2S) and Var[Z] = 64 mu^2 + 64 mu (64 mu^2): the measured moments must match these
+    within 5 standard errors (that of the sample variance from the sample's fourth central moment)."""
+    Z = background_frames[0][statistic].ravel()
+    n = Z.size
+    square = statistic == proc.Statistic.SquareLaw
+    mean, var = (32 * MU, 64 * MU ** 2 + 64 * MU) if square else (0.0, 64 * MU ** 2)
+    exact = proc.ExactDistribution(MU, 16, statistic)
+    assert exact.mean() == pytest.approx(mean, abs=1e-6 * MU)
+    assert exact.variance() == pytest.approx(var, rel=1e-6)
+    m4 = ((Z - Z.mean()) ** 4).mean()
+    assert abs(Z.mean() - mean) < 5 * np.sqrt(var / n)
+    assert abs(Z.var() - var) < 5 * np.sqrt((m4 - Z.var() ** 2) / n)
+
+
 def within(k: int, n: int, p: float, sigmas: float = 5.0) -> bool:
     return abs(k - n * p) <= sigmas * np.sqrt(n * p * (1 - p))
 
