@@ -437,6 +437,7 @@ class CoSimulation:
             # Views and rows made once: the loop only copies into them.
             lvdt, g_angle, g_rate, optics = pout[4:10], pout[0:2], pout[2:4], pout[10:16]
             pin_env, pin_g, pin_v, pin_f = pin[0:10], pin[10:12], pin[12:18], pin[18:20]
+            din_up, din_dn, pout_up, pout_dn = din[0:2], din[3:5], pout[10:12], pout[12:14]
             env_in = np.ascontiguousarray(np.concatenate([q_k, w_k, dw_k], axis=1))
             copyto = np.copyto
             for k in range(n):
@@ -474,18 +475,25 @@ class CoSimulation:
                 self.plant.do_step(tk, h)
                 p_out.get()
                 # 4. detector inputs: spots at t_k+1, windows latched at the start of an integration
-                din[0], din[1], din[2] = pout[10], pout[11], flux_k[k + 1]
-                din[3], din[4], din[5] = pout[12], pout[13], dl_flux if cmd.downlink_on else 0.0
+                copyto(din_up, pout_up)
+                copyto(din_dn, pout_dn)
+                din[2] = flux_k[k + 1]
+                din[5] = dl_flux if cmd.downlink_on else 0.0
                 d_in.set()
                 if k % spf == 0:
                     dwin[:64], dwin[64:] = cmd.window_x0, cmd.window_y0
                     d_win.set()
                     if cmd.mode not in layouts or cmd.mode == 3:
                         layouts[int(cmd.mode)] = dwin.tolist()
-                # 5. detector over [t_k, t_k+1]; a completed frame is read now, seen at step k+2
+                # 5. detector over [t_k, t_k+1]; an integration ends with step k = m N - 1: its counters
+                #    are read now and seen at step k+2
                 self.detector.do_step(tk, h)
-                now = int(d_frame.get()[0])
-                if now != last_frame:
+                if (k + 1) % spf == 0:
+                    now = int(d_frame.get()[0])
+                    if now != last_frame + 1:
+                        raise FmuError(f"detector ({self.detector.path.name}): output frame = {now} after "
+                                       f"step {k}, expected {last_frame + 1} (one integration per {spf} steps)",
+                                       self.detector.log_text())
                     d_counts.get()
                     pending = Frame(counts[:1024].copy(), counts[1024:2048].copy(), counts[2048:].copy(),
                                     dwin[:64].copy(), dwin[64:].copy())
