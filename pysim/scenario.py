@@ -602,3 +602,49 @@ def keys_markdown() -> str:
 
     walk(Scenario())
     return "\n".join(rows)
+
+
+_BUILTIN_HEADER = """\
+# Built-in scenario '{name}': every parameter of the run (docs/master.md lists the keys).
+# link.power_per_beam_w = 5 W is an assumption (the paper gives no beacon power): it puts the
+# centroid noise at the paper's Figure 6b level, 0.038 urad^2/Hz (docs/master.md).
+"""
+
+
+def write_builtins(control_defaults: bool = True) -> list[Path]:
+    """Rewrite the built-in scenario files with every key, keeping their values.
+
+    Parameters
+    ----------
+    control_defaults : bool
+        Take the [control.*] values from the current ``ControlConfig`` defaults (the flight software's
+        design, which its developers tune) instead of the files' values.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    written = []
+    for name in builtin_names():
+        path = BUILTIN_DIR / f"{name}.toml"
+        data = tomllib.loads(path.read_text())
+        if control_defaults:
+            data.pop("control", None)
+        sc = scenario_from_dict(data, str(path))
+        # keep the case names as written (loading resolves files to absolute paths)
+        sc.disturbance.case = data.get("disturbance", {}).get("case", sc.disturbance.case)
+        sc.scintillation.case = data.get("scintillation", {}).get("case", sc.scintillation.case)
+        sc.detector.background_file = data.get("detector", {}).get("background_file", "")
+        path.write_text(_BUILTIN_HEADER.format(name=name) + to_toml(sc))
+        written.append(path)
+    return written
+
+
+if __name__ == "__main__":  # maintenance: python -m pysim.scenario --write-builtins [--keep-control]
+    import sys
+
+    if "--write-builtins" not in sys.argv:
+        sys.exit("usage: python -m pysim.scenario --write-builtins [--keep-control]")
+    for p in write_builtins(control_defaults="--keep-control" not in sys.argv):
+        print(p)

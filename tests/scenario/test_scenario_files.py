@@ -26,6 +26,8 @@ def test_builtin_scenarios_load_and_hold_every_parameter(name):
     with open(S.BUILTIN_DIR / f"{name}.toml", "rb") as f:
         raw = tomllib.load(f)
     # "Every parameter of the run": the file itself lists every key, none is left to a default.
+    missing = sorted(_keys(S.to_dict(sc)) - _keys(raw))
+    assert not missing, f"{name}.toml lacks {missing}: run `python -m pysim.scenario --write-builtins`"
     assert _keys(raw) == _keys(S.to_dict(sc))
 
 
