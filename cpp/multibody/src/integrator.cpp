@@ -241,9 +241,9 @@ bool Integrator::advance(double t, double h, const StepInputs& u, std::string& e
     flag = CVodeSetInitStep(mem_, next_init_step_ > 0.0 ? std::min(next_init_step_, h) : options_.init_step);
   double tret = t;
   if (flag == CV_SUCCESS) flag = CVode(mem_, t + h, y, &tret, CV_NORMAL);
-  long nst = 0, nfe = 0;
-  CVodeGetNumSteps(mem_, &nst);
-  CVodeGetNumRhsEvals(mem_, &nfe);
+  long nst = -1, nfe = -1;  // statistics only: -1 if CVODE cannot report them
+  if (CVodeGetNumSteps(mem_, &nst) != CV_SUCCESS) nst = -1;
+  if (CVodeGetNumRhsEvals(mem_, &nfe) != CV_SUCCESS) nfe = -1;
   last_steps_ = nst;
   last_rhs_ = nfe;
   inputs_ = nullptr;

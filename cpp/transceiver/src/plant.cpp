@@ -43,7 +43,7 @@ constexpr char kMagic[8] = {'P', 'Y', 'S', 'I', 'M', 'T', 'P', '1'};
 
 }  // namespace
 
-std::unique_ptr<Plant> Plant::create(const PlantParams& p, std::string& error) {
+std::unique_ptr<Plant> Plant::create_impl(const PlantParams& p, std::string& error) {
   if (!(p.lvdt_noise_density >= 0.0) || !std::isfinite(p.lvdt_noise_density)) {
     error = "parameter lvdt.noise_density = " + num(p.lvdt_noise_density) + ": expected a finite value >= 0 m/sqrt(Hz)";
     return nullptr;
@@ -183,7 +183,7 @@ void Plant::add_noise(double h, PlantOutputs& y) {
   ++noise_steps_;
 }
 
-bool Plant::initialize(double t0, const PlantInputs& u, PlantOutputs& y, std::string& error) {
+bool Plant::initialize_impl(double t0, const PlantInputs& u, PlantOutputs& y, std::string& error) {
   Eigen::Vector4d qb;
   if (!std::isfinite(t0)) {
     error = "initialize: t0 = " + num(t0) + ": expected a finite time";
@@ -198,7 +198,7 @@ bool Plant::initialize(double t0, const PlantInputs& u, PlantOutputs& y, std::st
   return true;
 }
 
-bool Plant::step(double t, double h, const PlantInputs& u, PlantOutputs& y, std::string& error) {
+bool Plant::step_impl(double t, double h, const PlantInputs& u, PlantOutputs& y, std::string& error) {
   if (!initialized_) {
     error = "step: the plant is not initialised (call initialize first)";
     return false;
@@ -224,6 +224,14 @@ void Plant::set_state(double t, const Eigen::VectorXd& q, const Eigen::VectorXd&
 }
 
 void Plant::save_state(std::vector<uint8_t>& out) const {
+  try {
+    save_state_impl(out);
+  } catch (...) {
+    out.clear();  // out of memory: an empty state, which restore_state rejects with a message
+  }
+}
+
+void Plant::save_state_impl(std::vector<uint8_t>& out) const {
   out.clear();
   auto put = [&](const void* p, size_t n) {
     const auto* b = static_cast<const uint8_t*>(p);
@@ -245,7 +253,7 @@ void Plant::save_state(std::vector<uint8_t>& out) const {
   put(&init, sizeof(init));
 }
 
-bool Plant::restore_state(const uint8_t* data, size_t size, std::string& error) {
+bool Plant::restore_state_impl(const uint8_t* data, size_t size, std::string& error) {
   const auto y0 = integrator_->state();
   const size_t n = static_cast<size_t>(y0.size());
   const size_t expected = sizeof(kMagic) + sizeof(uint64_t) + n * sizeof(double) + 4 * sizeof(double) +
@@ -292,6 +300,52 @@ bool Plant::restore_state(const uint8_t* data, size_t size, std::string& error) 
   noise_steps_ = k;
   initialized_ = init == 1;
   return true;
+}
+
+// The public entry points never let an exception escape (an FMU importer must not see one): anything thrown
+// below (in practice only std::bad_alloc) becomes an error message.
+std::unique_ptr<Plant> Plant::create(const PlantParams& p, std::string& error) {
+  try {
+    return create_impl(p, error);
+  } catch (const std::exception& e) {
+    error = std::string("Plant::create: ") + e.what();
+  } catch (...) {
+    error = "Plant::create: unknown exception";
+  }
+  return nullptr;
+}
+
+bool Plant::initialize(double t0, const PlantInputs& u, PlantOutputs& y, std::string& error) {
+  try {
+    return initialize_impl(t0, u, y, error);
+  } catch (const std::exception& e) {
+    error = std::string("Plant::initialize: ") + e.what();
+  } catch (...) {
+    error = "Plant::initialize: unknown exception";
+  }
+  return false;
+}
+
+bool Plant::step(double t, double h, const PlantInputs& u, PlantOutputs& y, std::string& error) {
+  try {
+    return step_impl(t, h, u, y, error);
+  } catch (const std::exception& e) {
+    error = std::string("Plant::step: ") + e.what();
+  } catch (...) {
+    error = "Plant::step: unknown exception";
+  }
+  return false;
+}
+
+bool Plant::restore_state(const uint8_t* data, size_t size, std::string& error) {
+  try {
+    return restore_state_impl(data, size, error);
+  } catch (const std::exception& e) {
+    error = std::string("Plant::restore_state: ") + e.what();
+  } catch (...) {
+    error = "Plant::restore_state: unknown exception";
+  }
+  return false;
 }
 
 }  // namespace pysim::transceiver

@@ -114,6 +114,11 @@ class Plant {
 
  private:
   Plant() = default;
+  static std::unique_ptr<Plant> create_impl(const PlantParams& p, std::string& error);
+  bool initialize_impl(double t0, const PlantInputs& u, PlantOutputs& y, std::string& error);
+  bool step_impl(double t, double h, const PlantInputs& u, PlantOutputs& y, std::string& error);
+  bool restore_state_impl(const uint8_t* data, size_t size, std::string& error);
+  void save_state_impl(std::vector<uint8_t>& out) const;
   bool check_inputs(const PlantInputs& u, std::string& error, Eigen::Vector4d& q_unit) const;
   void fill_inputs(const PlantInputs& u, const Eigen::Vector4d& q_unit);
   void add_noise(double h, PlantOutputs& y);
