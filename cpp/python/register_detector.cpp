@@ -103,7 +103,7 @@ py::dict simulate(const ArrayParams& p, py::object ux, py::object uy, py::object
     double* v = V.mutable_data() + f * width;
     double* sp = S.mutable_data() + f * width;
     const uint64_t frame = frame0 + static_cast<uint64_t>(f);
-    PoissonCache cache;
+    Integration::DrawCache cache;
     auto one = [&](int pixel, py::ssize_t o) {
       if (expected) {
         const PixelMeans m = integ.means(model, pixel);

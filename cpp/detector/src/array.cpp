@@ -299,11 +299,11 @@ PixelMeans Integration::means(const ArrayModel& m, int pixel) const {
 }
 
 void Integration::draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S,
-                       PoissonCache& cache) const {
+                       DrawCache& cache) const {
   const PixelMeans mu = means(m, pixel);
   Stream g(stream_key(m.params().seed, frame, static_cast<uint64_t>(pixel)));
   int64_t n[kClasses];
-  for (int c = 0; c < kClasses; ++c) n[c] = static_cast<int64_t>(poisson(g, mu.n[c], cache));
+  for (int c = 0; c < kClasses; ++c) n[c] = static_cast<int64_t>(poisson(g, mu.n[c], cache.cls[c]));
   U = static_cast<double>(n[0] + n[1] - n[2] - n[3]);
   V = static_cast<double>(n[0] - n[1] + n[2] - n[3]);
   S = static_cast<double>(n[0] + n[1] + n[2] + n[3]);
@@ -311,7 +311,7 @@ void Integration::draw(const ArrayModel& m, uint64_t frame, int pixel, double& U
 
 void Integration::read_windows(const ArrayModel& m, uint64_t frame, const int32_t* x0, const int32_t* y0, double* U,
                                double* V, double* S) const {
-  PoissonCache cache;
+  DrawCache cache;
   for (int k = 0; k < kWindows; ++k) {
     for (int i = 0; i < kWindowSide; ++i)
       for (int j = 0; j < kWindowSide; ++j) {

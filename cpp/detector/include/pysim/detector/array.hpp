@@ -106,12 +106,15 @@ class Integration {
 
   //! Expected class counts of a pixel over the frame so far.
   PixelMeans means(const ArrayModel& m, int pixel) const;
-  //! Draws the counts of one pixel: U, V, S [counts] from the stream of (seed, frame, pixel). `cache` (any,
-  //! e.g. one per frame) only saves time.
-  void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S,
-            PoissonCache& cache) const;
+  //! Poisson work shared between the draws of a frame, one per counter class (the background pixels share
+  //! each class's mean). It only saves time: results do not depend on it.
+  struct DrawCache {
+    PoissonCache cls[kClasses];
+  };
+  //! Draws the counts of one pixel: U, V, S [counts] from the stream of (seed, frame, pixel).
+  void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S, DrawCache& cache) const;
   void draw(const ArrayModel& m, uint64_t frame, int pixel, double& U, double& V, double& S) const {
-    PoissonCache cache;
+    DrawCache cache;
     draw(m, frame, pixel, U, V, S, cache);
   }
   //! Reads 64 subwindows in ICD order (index 16 k + 4 i + j): a window with x0 < 0 reads 0. Every other
