@@ -122,3 +122,63 @@ def test_bad_parameters_are_errors(tr, field, value, pattern):
     setattr(p, field, value)
     with pytest.raises(ValueError, match=pattern):
         tr.Plant(p)
+
+
+@pytest.mark.parametrize(
+    "field, index, check",
+    [
+        ("gimbal_tau", 0, lambda y: y.gimbal_rate[0] > 0 and abs(y.gimbal_rate[1]) < 1e-3 * y.gimbal_rate[0]),
+        ("gimbal_tau", 1, lambda y: y.gimbal_rate[1] > 0 and abs(y.gimbal_rate[0]) < 1e-3 * y.gimbal_rate[1]),
+        ("fsm_tau", 0, lambda y: y.fsm_rate[0] > 0 and abs(y.fsm_rate[1]) < 1e-3 * y.fsm_rate[0]),
+        ("fsm_tau", 1, lambda y: y.fsm_rate[1] > 0 and abs(y.fsm_rate[0]) < 1e-3 * y.fsm_rate[1]),
+    ],
+)
+def test_inputs_drive_their_own_joints(tr, field, index, check):
+    """A positive joint torque accelerates its joint positively, and mostly only that joint."""
+    p = tr.PlantParams()
+    p.lvdt_noise_density = 0.0
+    plant = tr.Plant(p)
+    plant.initialize(0.0, tr.PlantInputs())
+    value = np.zeros(2)
+    value[index] = 1e-6
+    y = plant.step(0.0, 1e-3, _inputs(tr, **{field: value}))
+    assert check(y), (y.gimbal_rate, y.fsm_rate)
+
+
+@pytest.mark.parametrize("k", range(6))
+def test_voice_coil_k_pushes_along_its_line(tr, k):
+    """Coil k's force moves the platform along u_k: its own LVDT reading grows the most (collocation)."""
+    p = tr.PlantParams()
+    p.lvdt_noise_density = 0.0
+    plant = tr.Plant(p)
+    plant.initialize(0.0, tr.PlantInputs())
+    f = np.zeros(6)
+    f[k] = 1e-3
+    for j in range(10):
+        y = plant.step(j * 1e-3, 1e-3, _inputs(tr, voicecoil_f=f))
+    assert y.lvdt_s[k] > 0
+    assert np.argmax(y.lvdt_s) == k
+
+
+def test_inertial_platform_attitude_composes_the_tree(core, tr):
+    """q_IF2PF (base attitude, gimbal angles, q_OGF2PF composed) equals the tree's platform orientation."""
+    mb = core.multibody
+    plant = tr.Plant()
+    m = plant.model()
+    rng = np.random.default_rng(21)
+    for _ in range(5):
+        q = m.neutral()
+        for b in m.bodies()[1:]:
+            if b["joint"] in ("pin", "ujoint"):
+                q[b["q_index"]:b["q_index"] + b["nq"]] = rng.uniform(-1, 1, b["nq"])
+            else:
+                quat = rng.standard_normal(4)
+                q[b["q_index"] + 3:b["q_index"] + 7] = quat / np.linalg.norm(quat)
+        qb = rng.standard_normal(4)
+        qb /= np.linalg.norm(qb)
+        y = plant.outputs_of(q, np.zeros(m.nv), qb)
+        R = mb.kinematics(m, q, np.zeros(m.nv), qb)[0][m.body_index("platform")]
+        x, yy, z, w = y.q_IF2PF
+        e = np.array([x, yy, z])
+        C = (w * w - e @ e) * np.eye(3) + 2 * np.outer(e, e) - 2 * w * np.array([[0, -z, yy], [z, 0, -x], [-yy, x, 0]])
+        np.testing.assert_allclose(C, R.T, atol=1e-14)
