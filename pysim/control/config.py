@@ -14,10 +14,13 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any
 
+from ..environment.disturbance import CASES as _DISTURBANCE_CASES  # the estimator's basebody models
+
 __all__ = [
     "CommanderConfig",
     "ControlConfig",
     "DownlinkLoopConfig",
+    "EstimatorConfig",
     "GimbalLoopConfig",
     "LocalLoopConfig",
     "PlantModelConfig",
@@ -31,13 +34,18 @@ __all__ = [
 
 K_OS = 1.0 / 8e-6  # [px/rad] optical sensitivity, paper eq. 8
 
+#: Uplink estimators (docs/estimation.md): none (the raw centroid, the paper's loop), a Kalman filter, or
+#: the multiple-model adaptive estimator of the paper's section 5.
+ESTIMATORS = ("none", "kalman", "mmae")
+
 
 def _f(default, unit: str, lo=None, hi=None, doc: str = "", n: int | None = None, kind: str = "float",
-       lo_open: bool = False, hi_open: bool = False):
-    """Field with unit, range and doc in its metadata.  ``n``: tuple length (None for a scalar)."""
+       lo_open: bool = False, hi_open: bool = False, choices: tuple | None = None):
+    """Field with unit, range and doc in its metadata.  ``n``: tuple length (None for a scalar);
+    ``kind="choice"``: a string, one of ``choices``."""
     # "length" duplicates "n" under the name pysim.scenario's TOML converter reads.
     meta = {"unit": unit, "lo": lo, "hi": hi, "lo_open": lo_open, "hi_open": hi_open, "doc": doc,
-            "n": n, "length": n, "kind": kind}
+            "n": n, "length": n, "kind": kind, "choices": choices}
     return field(default=default, metadata=meta)
 
 
@@ -129,6 +137,34 @@ class UplinkLoopConfig:
                             "delay from the end of a frame to the torque change, for the loop analysis "
                             "(DESIGN.md: the processing sees a frame one step after it completes)",
                             kind="int")
+    estimator: str = _f("none", "-", doc="what the loop compares with the reference: the frame's centroid "
+                        "(none, the paper's loop), a Kalman filter's estimate or the multiple-model adaptive "
+                        "estimate (paper sec. 5; [control.estimator], docs/estimation.md)", kind="choice",
+                        choices=ESTIMATORS)
+
+
+@dataclass
+class EstimatorConfig:
+    """Model-based uplink spot estimator (paper sec. 5 future work; docs/estimation.md)."""
+
+    disturbance_case: str = _f("mro-orbit-highrate", "-", doc="basebody PSD the disturbance model is fitted to "
+                               "(pysim.environment.disturbance_psd; design: the paper scenario's case)",
+                               kind="choice", choices=_DISTURBANCE_CASES)
+    disturbance_scale: float = _f(1.0, "-", 0.0, 1e6, "amplitude factor on that PSD (as disturbance.scale)",
+                                  lo_open=True)
+    model_order: int = _f(3, "-", 2, 4, "basebody angle modelled as white noise integrated this many times "
+                          "(design: 3 follows the f^-6 fall of the MRO cases above their band)", kind="int")
+    fit_hz: float = _f(0.0, "Hz", 0.0, None, "frequency where the model PSD equals the case's; 0: where the "
+                       "focal-plane disturbance PSD meets the centroid noise (design)")
+    noise_psd_urad2_per_hz: float = _f(0.036, "urad^2/Hz", 0.0, None, "one-sided centroid-noise PSD, white "
+                                       "(measured in the paper scenario: 0.036-0.037; paper Figure 6b: 0.0382)",
+                                       lo_open=True)
+    mmae_models: int = _f(5, "-", 2, 15, "disturbance models in the MMAE bank", kind="int")
+    mmae_span: float = _f(100.0, "-", 1.0, 1e8, "ratio of the largest to the smallest disturbance intensity "
+                          "of the bank, spaced geometrically around the fitted one (design)")
+    mmae_floor: float = _f(1e-3, "-", 0.0, 0.05, "lower bound of every model probability, so that no model "
+                           "dies and the bank can follow a change of disturbance (design; below 1 / "
+                           "mmae_models by its range)")
 
 
 @dataclass
@@ -221,6 +257,7 @@ class ControlConfig:
     local: LocalLoopConfig = field(default_factory=LocalLoopConfig)
     gimbal: GimbalLoopConfig = field(default_factory=GimbalLoopConfig)
     uplink: UplinkLoopConfig = field(default_factory=UplinkLoopConfig)
+    estimator: EstimatorConfig = field(default_factory=EstimatorConfig)
     downlink: DownlinkLoopConfig = field(default_factory=DownlinkLoopConfig)
     spiral: SpiralConfig = field(default_factory=SpiralConfig)
     profile: ProfileConfig = field(default_factory=ProfileConfig)
@@ -232,6 +269,8 @@ def _expectation(meta) -> str:
     lo, hi = meta["lo"], meta["hi"]
     if meta["kind"] == "bool":
         return "true or false"
+    if meta["kind"] == "choice":
+        return "one of " + ", ".join(repr(c) for c in meta["choices"])
     kind = "an integer" if meta["kind"] == "int" else "a finite number"
     parts = []
     if lo is not None:
@@ -248,6 +287,8 @@ def _expectation(meta) -> str:
 def _check_scalar(v, meta) -> bool:
     if meta["kind"] == "bool":
         return isinstance(v, bool)
+    if meta["kind"] == "choice":
+        return isinstance(v, str) and v in meta["choices"]
     if isinstance(v, bool):
         return False
     if meta["kind"] == "int":
@@ -332,6 +373,7 @@ def validate(config: ControlConfig, h: float | None = None, steps_per_frame: int
          nyq_frame, "frame"),
         ("profile.slew_bandwidth_hz", c.profile.slew_bandwidth_hz, c.profile.slew_bandwidth_hz, "", nyq_frame,
          "frame"),
+        ("estimator.fit_hz", c.estimator.fit_hz, c.estimator.fit_hz, "", nyq_frame, "frame"),
     ]
     for name, value, freq, what, nyq, rate in checks:
         if freq >= 0.5 * nyq:

@@ -30,6 +30,7 @@ from scipy import linalg
 from .commander import ModeCommander
 from .config import ControlConfig, validate
 from .design import Designs, design_controllers
+from .estimator import UplinkEstimator
 from .processing import check_processing
 
 __all__ = ["Commands", "FlightSoftware", "Frame"]
@@ -77,6 +78,9 @@ class Commands:
         The latest frame's overall uplink valid flag (before the AND).
     uplink_est, downlink_est : ndarray (2,)
         The latest frame's centroids [px]; NaN when that frame had no valid one.
+    uplink_filtered : ndarray (2,)
+        The uplink estimator's frame-mean spot estimate [px] that the loop used (``control.uplink.estimator``
+        not "none", loop closed); NaN otherwise.
     uplink_ref, downlink_ref : ndarray (2,)
         Current references [px]; NaN while the loop has none.
     events : list of (int, str)
@@ -95,6 +99,7 @@ class Commands:
     uplink_est: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     uplink_ref: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     downlink_est: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
+    uplink_filtered: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     downlink_ref: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))
     events: list = field(default_factory=list)
 
@@ -143,6 +148,8 @@ class FlightSoftware:
         self.commander = ModeCommander(config, self.frame_dt)
         G = np.array(config.plant.fsm_px_per_rad, dtype=float).reshape(2, 2)
         self._G_fsm_inv = np.linalg.inv(G)
+        # Optional model-based estimate of the uplink spot in place of the centroid (paper sec. 5).
+        self.estimator = UplinkEstimator(config, self.designs) if config.uplink.estimator != "none" else None
         self._build_fast_path()
         self.commands = Commands()
         self.reset()
@@ -228,6 +235,9 @@ class FlightSoftware:
         self._tau_loop = [0.0, 0.0]  # uplink loop pitch, yaw [N m]
         self._downlink_active = False
         self._tau_spiral = [0.0, 0.0]  # spiral filters pitch, yaw [N m]
+        self._estimating = False  # the estimator has been restarted since the uplink loop (re)closed
+        if self.estimator is not None:
+            self.estimator.reset()
         c = self.commands
         c.voicecoil_f[:] = 0.0
         c.gimbal_tau[:] = 0.0
@@ -239,6 +249,7 @@ class FlightSoftware:
         c.downlink_est[:] = np.nan
         c.uplink_ref[:] = np.nan
         c.downlink_ref[:] = np.nan
+        c.uplink_filtered[:] = np.nan
         c.events.clear()
         co = self.commander.out
         self._issue_layout(co.mode, co.layout_uplink_ref, co.layout_downlink_ref)
@@ -312,15 +323,32 @@ class FlightSoftware:
         # platform where it was; freezing the whole output instead would hold a transient torque, which
         # the soft isolator integrates into a drift of tau / c.  In mode 1 (after a loss of signal) the
         # coasted output is held.
+        est = self.estimator
         if co.uplink_closed:
-            if co.uplink_update:
+            if est is not None and (self._estimating or co.uplink_update):
+                # The estimator has propagated the commanded torques since reset; when the loop closes it
+                # forgets where the spot is and locks on from the first valid centroid.  On a later frame
+                # without a valid centroid the loop follows the estimator's prediction instead of coasting.
+                if not self._estimating:
+                    est.restart()
+                    self._estimating = True
+                yx = est.update(up_cen) if co.uplink_update else est.skip()
+                e_y, e_x = float(co.uplink_ref[1] - yx[1]), float(co.uplink_ref[0] - yx[0])
+                c.uplink_filtered[:] = yx
+            elif co.uplink_update:
                 e_y, e_x = float(co.uplink_ref[1] - up_cen[1]), float(co.uplink_ref[0] - up_cen[0])
             else:
                 e_y = e_x = 0.0
             self._tau_loop[0] = d.uplink_sign[0] * d.uplink[0].step(e_y)
             self._tau_loop[1] = d.uplink_sign[1] * d.uplink[1].step(e_x)
+        elif est is not None:
+            self._estimating = False
+            c.uplink_filtered[:] = np.nan
         self._buf[self._i_tp] = self._tau_spiral[0] + self._tau_loop[0]
         self._buf[self._i_ty] = self._tau_spiral[1] + self._tau_loop[1]
+        if est is not None:
+            # eqs 24-25: the torques just commanded act on the platform from the next steps on.
+            est.predict(self._buf[self._i_tp], self._buf[self._i_ty])
         # Downlink loop in FSM-angle space; coasts on frames without a downlink centroid, and is reset
         # (torques zero) whenever it is open.
         if co.downlink_closed:
