@@ -82,21 +82,26 @@ def main() -> None:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("scenario", nargs="?", default="paper")
     p.add_argument("--duration", type=float, default=None, help="simulated time [s] (default: the scenario's)")
+    p.add_argument("--repeat", type=int, default=1,
+                   help="runs of each kind; the fastest is reported (other load on the machine only adds time)")
     args = p.parse_args()
     sc = S.load_scenario(args.scenario)
     if args.duration is not None:
         sc = S.with_overrides(sc, duration=args.duration)
 
     with master.CoSimulation() as sim:
-        res = sim.run(sc)
-    plain = res.summary
+        plain = min((sim.run(sc).summary for _ in range(args.repeat)), key=lambda s: s["wall_time_s"])
     print(f"{sc.name}: {plain['duration_s']:.1f} s simulated, {sc.n_steps} steps of {sc.rates.h_s * 1e3:g} ms")
     print(f"plain run:        wall {plain['wall_time_s']:.2f} s, real-time factor {plain['real_time_factor']:.1f}x, "
           f"{1e6 * plain['wall_time_s'] / sc.n_steps:.1f} us per step")
 
-    with InstrumentedCoSimulation() as sim:
-        res = sim.run(sc)
-        c = sim.clock
+    best = None
+    for _ in range(args.repeat):
+        with InstrumentedCoSimulation() as sim:
+            res = sim.run(sc)
+        if best is None or res.summary["wall_time_s"] < best[0].summary["wall_time_s"]:
+            best = (res, sim.clock)
+    res, c = best
     wall = res.summary["wall_time_s"]
     fsw_python = c.fsw - c.processing
     rest = wall - c.fmu - c.fsw
