@@ -123,6 +123,14 @@ def test_monte_carlo_every_seed_acquires():
     assert max(times) < sc.duration_s
 
 
+@pytest.mark.slow
+@pytest.mark.parametrize("name", [n for n in S.builtin_names() if n != "paper"])
+def test_every_builtin_disturbance_case_acquires_and_meets_the_requirements(name):
+    s = pysim.run(name).summary
+    assert s["status"] == "completed" and s["acquired"], name
+    assert s["requirements"]["met"], (name, s["uplink_jitter_urad"], s["downlink_inertial_jitter_urad"])
+
+
 class _BadWindowFlightSoftware:
     """Wraps the flight software and, at one step, commands a window outside the array."""
 
