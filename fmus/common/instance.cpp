@@ -214,9 +214,14 @@ Status Instance::restore(const Snapshot& s) {
   }
   if (s.initialized) {
     // A model restored into a fresh instance needs its structures built first.
-    if (!initialized_ && model_->initialize(values_, s.time) != Status::OK) {
-      log(Status::Error, "SetFMUState: the model could not be initialized from the state's parameters");
-      return fail();
+    if (!initialized_) {
+      if (model_->initialize(values_, s.time) != Status::OK) {
+        log(Status::Error, "SetFMUState: the model could not be initialized from the state's parameters");
+        return fail();
+      }
+      // initialize() may have written outputs: the state's values win.
+      const uint8_t* q = s.values.data();
+      values_.restore(q, s.values.data() + s.values.size());
     }
     if (!model_->restore_state(s.model.data(), s.model.size())) {
       log(Status::Error, "SetFMUState: the model rejected the saved state");

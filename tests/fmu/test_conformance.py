@@ -76,6 +76,7 @@ def test_saved_state_replays(get_path, make_driver):
     v2 = d.version == 2
     state = f.getFMUstate() if v2 else f.getFMUState()
     t = d.time
+    saved_outputs = d.outputs()
     first = [(d.step(H), d.outputs())[1] for _ in range(20)]
     (f.setFMUstate if v2 else f.setFMUState)(state)
     d.time = t
@@ -86,6 +87,8 @@ def test_saved_state_replays(get_path, make_driver):
     s2 = e.fmu.deSerializeFMUstate(blob) if v2 else e.fmu.deserializeFMUState(blob)
     (e.fmu.setFMUstate if v2 else e.fmu.setFMUState)(s2)
     e.time = t
+    # A fresh instance shows the state's outputs at once, before any step.
+    assert np.array_equal(e.outputs(), saved_outputs)
     third = [(e.step(H), e.outputs())[1] for _ in range(20)]
     assert np.array_equal(first, third)
 
