@@ -109,7 +109,11 @@ std::unique_ptr<Integrator> Integrator::create(const Model& model, const Integra
     if (!check(flag, "CVodeSVtolerances")) return nullptr;
   }
   if (!check(CVodeSetMaxNumSteps(mem, options.max_steps), "CVodeSetMaxNumSteps")) return nullptr;
-  if (options.init_step > 0.0 && !check(CVodeSetInitStep(mem, options.init_step), "CVodeSetInitStep")) return nullptr;
+  if (!(options.init_step >= 0.0 && options.init_step_fraction >= 0.0 && options.init_step_fraction < 1.0)) {
+    error = "integrator options init_step = " + std::to_string(options.init_step) + ", init_step_fraction = " +
+            std::to_string(options.init_step_fraction) + ": expected init_step >= 0 and 0 <= fraction < 1";
+    return nullptr;
+  }
   if (options.max_order > 0 && !check(CVodeSetMaxOrd(mem, options.max_order), "CVodeSetMaxOrd")) return nullptr;
   if (options.eta_max_early > 0.0 &&
       !check(CVodeSetEtaMaxEarlyStep(mem, options.eta_max_early), "CVodeSetEtaMaxEarlyStep"))
@@ -180,7 +184,6 @@ void Integrator::set_state(double t, const Eigen::VectorXd& q, const Eigen::Vect
   normalize_quaternions();
   t_ = t;
   omega_end_.setZero();
-  next_init_step_ = 0.0;
 }
 
 void Integrator::set_base_attitude(const Vec4& q_IF2BB) { q_IF2BB_ = q_IF2BB / q_IF2BB.norm(); }
@@ -237,8 +240,10 @@ bool Integrator::advance(double t, double h, const StepInputs& u, std::string& e
   cvode_message_.clear();
   int flag = CVodeReInit(mem_, t, y);
   if (flag == CV_SUCCESS) flag = CVodeSetStopTime(mem_, t + h);
-  if (flag == CV_SUCCESS && options_.reuse_init_step)
-    flag = CVodeSetInitStep(mem_, next_init_step_ > 0.0 ? std::min(next_init_step_, h) : options_.init_step);
+  if (flag == CV_SUCCESS) {
+    const double h0 = options_.init_step > 0.0 ? std::min(options_.init_step, h) : options_.init_step_fraction * h;
+    flag = CVodeSetInitStep(mem_, h0);  // 0: CVODE estimates
+  }
   double tret = t;
   if (flag == CV_SUCCESS) flag = CVode(mem_, t + h, y, &tret, CV_NORMAL);
   long nst = -1, nfe = -1;  // statistics only: -1 if CVODE cannot report them
@@ -257,10 +262,6 @@ bool Integrator::advance(double t, double h, const StepInputs& u, std::string& e
   q_IF2BB_ = compose(u.base.q_IF2BB / u.base.q_IF2BB.norm(),
                      quaternion_from_rotation_vector(
                          base_rotation_increment(u.base.omega_BB_BB, u.base.domega_BB_BB, h)));
-  if (options_.reuse_init_step) {
-    double h0 = 0.0;
-    if (CVodeGetActualInitStep(mem_, &h0) == CV_SUCCESS && h0 > 0.0) next_init_step_ = h0;
-  }
   normalize_quaternions();
   t_ = t + h;
   omega_end_ = u.base.omega_BB_BB + u.base.domega_BB_BB * h;

@@ -248,8 +248,6 @@ void Plant::save_state_impl(std::vector<uint8_t>& out) const {
   put(&t, sizeof(t));
   put(integrator_->omega_BB_BB().data(), 3 * sizeof(double));
   put(&noise_steps_, sizeof(noise_steps_));
-  const double h0 = integrator_->next_init_step();
-  put(&h0, sizeof(h0));
   put(&init, sizeof(init));
 }
 
@@ -257,7 +255,7 @@ bool Plant::restore_state_impl(const uint8_t* data, size_t size, std::string& er
   const auto y0 = integrator_->state();
   const size_t n = static_cast<size_t>(y0.size());
   const size_t expected = sizeof(kMagic) + sizeof(uint64_t) + n * sizeof(double) + 4 * sizeof(double) +
-                          sizeof(double) + 3 * sizeof(double) + sizeof(uint64_t) + sizeof(double) + 1;
+                          sizeof(double) + 3 * sizeof(double) + sizeof(uint64_t) + 1;
   if (!data || size != expected || std::memcmp(data, kMagic, sizeof(kMagic)) != 0) {
     error = "restore_state: " + std::to_string(size) + " bytes do not hold a TransceiverPlant state of this "
             "description (expected " + std::to_string(expected) + " bytes starting with PYSIMTP1)";
@@ -286,17 +284,13 @@ bool Plant::restore_state_impl(const uint8_t* data, size_t size, std::string& er
   uint64_t k = 0;
   std::memcpy(&k, p, sizeof(k));
   p += sizeof(k);
-  double h0 = 0;
-  std::memcpy(&h0, p, sizeof(h0));
-  p += sizeof(h0);
   const uint8_t init = *p;
   if (!y.allFinite() || !qb.allFinite() || !(qb.norm() > 0.5) || !std::isfinite(t) || !w.allFinite() ||
-      !std::isfinite(h0) || init > 1) {
+      init > 1) {
     error = "restore_state: the saved state holds non-finite values or a bad flag";
     return false;
   }
   integrator_->set_state_vector(t, y, qb, w);
-  integrator_->set_next_init_step(h0);
   noise_steps_ = k;
   initialized_ = init == 1;
   return true;

@@ -28,10 +28,14 @@ struct IntegratorOptions {
   double atol_v = 0.0;
   long max_steps = 20000;   //!< CVODE internal steps allowed per communication step
   Method method = Method::Adams;  //!< Adams-Moulton with fixed-point iteration (non-stiff) or BDF + Newton
-  double init_step = 0.0;   //!< [s] first internal step after each re-initialisation; 0: CVODE's estimate
-  //! Start each step with the first internal step CVODE used in the previous one (saves CVODE's own estimate,
-  //! which costs right-hand-side evaluations); the first step of all uses init_step or CVODE's estimate.
-  bool reuse_init_step = true;
+  //! [s] first internal step after each re-initialisation; 0: init_step_fraction h (or CVODE's estimate if that
+  //! is 0 too).
+  double init_step = 0.0;
+  //! First internal step as a fraction of the communication step h. A tiny first step (1e-7 h) costs one
+  //! right-hand side and gives CVODE's step-size control the solution's derivatives at the restart: CVODE then
+  //! grows the step by up to 10^4 at once, and the whole step takes fewer evaluations than starting from its own
+  //! estimate (measured on the transceiver: 8.3 against 12.4 evaluations per 1 ms step).
+  double init_step_fraction = 1e-7;
   int max_order = 0;        //!< maximum method order; 0: CVODE's default (12 Adams, 5 BDF)
   double eta_max_early = 0.0;  //!< step growth limit in the first steps after a re-initialisation; 0: default (10)
 };
@@ -78,9 +82,6 @@ class Integrator {
   //! Counters of the last advance (CVODE internal steps and right-hand-side evaluations).
   long last_steps() const { return last_steps_; }
   long last_rhs_evaluations() const { return last_rhs_; }
-  //! The first internal step the next advance will try (0: CVODE's estimate); saved with the state.
-  double next_init_step() const { return next_init_step_; }
-  void set_next_init_step(double h0) { next_init_step_ = h0 > 0.0 ? h0 : 0.0; }
 
  private:
   Integrator(const Model& model, const IntegratorOptions& options);
@@ -102,7 +103,6 @@ class Integrator {
   const StepInputs* inputs_ = nullptr;  // valid during advance()
   Vec3 omega_end_ = Vec3::Zero();
   Vec4 q_IF2BB_{0.0, 0.0, 0.0, 1.0};
-  double next_init_step_ = 0.0;  // [s] 0: let CVODE estimate (part of the state for bit-exact replay)
   std::string cvode_message_;  // last message from CVODE's error handler
   long last_steps_ = 0, last_rhs_ = 0;
   Eigen::VectorXd y_backup_;  // the state at the start of a step, restored if CVODE fails

@@ -41,7 +41,7 @@ struct PlantParams {
   double atol_v = 1e-10;  //!< [m/s, rad/s] absolute tolerance of the rates (0: atol)
   long max_steps = 20000;              //!< CVODE internal steps allowed per communication step
   multibody::Method method = multibody::Method::Adams;  //!< Adams: the plant is not stiff at 1 ms steps
-  double init_step = 0.0;      //!< [s] CVODE's first step after each re-initialisation (0: CVODE's estimate)
+  double init_step = 0.0;      //!< [s] CVODE's first step after each re-initialisation (0: 1e-7 h)
   int max_order = 0;           //!< CVODE maximum order (0: default)
   double eta_max_early = 0.0;  //!< CVODE step growth limit in the early steps (0: default)
 };
