@@ -180,3 +180,20 @@ def test_default_tolerances_are_accurate_enough(core):
     assert np.max(np.abs(default[:, :4] - ref[:, :4])) < 1e-4
     assert np.max(np.abs(default[:, 4:] - ref[:, 4:])) < 1e-10
     assert np.ptp(ref[:, :4]) > 1.0  # the spots did move
+
+
+def test_modal_frequencies_of_the_description(core):
+    """Open-loop modes of the linearised plant: the FSM stiffer than 10 Hz (section 3.3; 20 Hz chosen), the
+    umbilical's translational modes in the 0.05 Hz range (section 3.3; 0.6 N/m on 6 kg), and the two free gimbal
+    axes as rigid-body modes."""
+    lin = core.transceiver.linearize(core.transceiver.PlantParams())
+    lam = np.linalg.eigvals(lin["A"])
+    f = np.abs(lam) / (2 * np.pi)
+    fsm = f[f > 10.0]
+    assert len(fsm) == 4  # two lightly damped pairs
+    np.testing.assert_allclose(fsm, 20.0, rtol=0.01)
+    assert np.all(np.abs(lam[f > 10.0].real) / np.abs(lam[f > 10.0]) == pytest.approx(0.05, rel=0.02))
+    trans = f[(f > 0.03) & (f < 0.08)]
+    assert len(trans) == 6  # x, y, z pairs
+    np.testing.assert_allclose(trans, np.sqrt(0.6 / 6.0) / (2 * np.pi), rtol=0.02)
+    assert np.sum(f < 1e-9) == 4  # gimbal angle and rate, two axes (no springs)
