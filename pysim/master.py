@@ -81,6 +81,31 @@ def _claim_logger_proxy() -> None:
     addLoggerProxy(ctypes.byref(scratch))
 
 
+def _fmi2_functions(dll) -> dict[str, Any]:
+    """The FMI 2 co-simulation functions the master calls, with their C signatures (fmi2Functions.h)."""
+    from ctypes import POINTER, c_char_p, c_double, c_int, c_size_t, c_uint, c_void_p
+
+    comp, vr = c_void_p, POINTER(c_uint)
+    signatures = {
+        "fmi2Reset": (comp,),
+        "fmi2SetupExperiment": (comp, c_int, c_double, c_double, c_int, c_double),
+        "fmi2EnterInitializationMode": (comp,),
+        "fmi2ExitInitializationMode": (comp,),
+        "fmi2SetReal": (comp, vr, c_size_t, POINTER(c_double)),
+        "fmi2GetReal": (comp, vr, c_size_t, POINTER(c_double)),
+        "fmi2SetInteger": (comp, vr, c_size_t, POINTER(c_int)),
+        "fmi2GetInteger": (comp, vr, c_size_t, POINTER(c_int)),
+        "fmi2SetString": (comp, vr, c_size_t, POINTER(c_char_p)),
+        "fmi2DoStep": (comp, c_double, c_double, c_int),
+    }
+    out = {}
+    for name, argtypes in signatures.items():
+        fn = getattr(dll, name)
+        fn.argtypes, fn.restype = list(argtypes), c_int
+        out[name] = fn
+    return out
+
+
 class FmuSlave:
     """An FMI 2.0 co-simulation FMU instantiated once and reset between runs.
 
@@ -126,8 +151,9 @@ class FmuSlave:
                            self.log_text()) from None
         self.component = self.fmu.component
         self.used = False
-        # The raw ctypes functions: fmpy's Python wrappers only add a status check, done here.
-        f = self._raw = self.fmu._functions
+        # The FMI functions of the loaded binary, called directly (fmpy's Python wrappers would only add
+        # a status check without the FMU's log, and their cost, to every call).
+        f = self._raw = _fmi2_functions(self.fmu.dll)
         self._set_real, self._get_real = f["fmi2SetReal"], f["fmi2GetReal"]
         self._set_int, self._get_int = f["fmi2SetInteger"], f["fmi2GetInteger"]
         # Group handles Real and Integer; String parameters go through call("fmi2SetString").
