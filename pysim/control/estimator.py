@@ -387,7 +387,8 @@ class KalmanFilter:
         self._A = np.ascontiguousarray(A)
         self._AT = np.ascontiguousarray(A.T)
         self._b = model.B[:, 0].copy()
-        self.x = np.zeros(A.shape[0])
+        self.x = np.zeros(A.shape[0])  #: a-priori state m[n|n-1] etc. (updated in place)
+        self._x_post = np.zeros(A.shape[0])
         self.reset()
 
     # ------------------------------------------------------------------------------ lifecycle
@@ -398,7 +399,7 @@ class KalmanFilter:
         self.steady = True
         self.innovation = 0.0  #: [px] last innovation
         self.innovation_var = self.S_ss  #: [px^2] its predicted variance
-        self._x_post = self.x.copy()
+        self._x_post[:] = 0.0
 
     def restart(self, sigma_px: float, sigma_rate_px_s: float) -> None:
         """The loop has just closed: the spot's position (1-sigma ``sigma_px``) and rate
@@ -423,21 +424,24 @@ class KalmanFilter:
             self.P = 0.5 * (P + P.T)
             if float(np.max(np.abs(K - self.K_ss) * self._gain_weight)) <= self._tol:
                 self.steady = True  # from the next frame on: the steady-state gain
-        self._x_post = self.x + K * nu
+        np.multiply(K, nu, out=self._x_post)
+        self._x_post += self.x
         self.innovation = nu
         self.innovation_var = S
         return nu
 
     def skip(self) -> None:
         """No measurement this frame: the estimate is the prediction; the covariance is not reduced."""
-        self._x_post = self.x.copy()
+        self._x_post[:] = self.x
         if self.steady:
             self.P = self.P_ss.copy()
         self.steady = False
 
     def predict(self, v: float) -> None:
         """Time update to the next frame with the torque ``v`` [N m] computed in this one."""
-        self.x = self._A @ self._x_post + self._b * float(v)
+        # In place: a bank may hold x and x_post as rows of its own arrays (MultipleModelEstimator).
+        np.dot(self._A, self._x_post, out=self.x)
+        self.x += self._b * float(v)
         if not self.steady:
             P = self._A @ self.P @ self._AT + self.model.Q
             self.P = 0.5 * (P + P.T)
@@ -520,6 +524,26 @@ class MultipleModelEstimator:
         self.probabilities = np.full(len(self.filters), 1.0 / len(self.filters))
         self.log_likelihood = np.zeros(len(self.filters))  #: last frame's log-likelihood of each model
         self.estimate = math.nan
+        # The bank's models differ only in Q: with the same A, B, C, R the steady-state frames run on
+        # stacked states, the filters' own x and x_post being rows of them (views, updated in place).
+        f0 = self.filters[0].model
+        self._stacked = all(f.model.A.shape == f0.A.shape and np.array_equal(f.model.A, f0.A)
+                            and np.array_equal(f.model.B, f0.B) and np.array_equal(f.model.C, f0.C)
+                            and f.model.R == f0.R for f in self.filters)
+        if self._stacked:
+            M, nx = len(self.filters), f0.nx
+            self._X = np.zeros((M, nx))
+            self._Xp = np.zeros((M, nx))
+            for i, f in enumerate(self.filters):
+                self._X[i] = f.x
+                f.x = self._X[i]
+                f._x_post = self._Xp[i]
+            self._K = np.array([f.K_ss for f in self.filters])
+            self._S = np.array([f.S_ss for f in self.filters])
+            self._logS = np.log(TWO_PI * self._S)
+            self._AT = np.ascontiguousarray(f0.A.T)
+            self._b = f0.B[:, 0].copy()
+            self._im = f0.i_m
 
     def reset(self) -> None:
         for f in self.filters:
@@ -537,18 +561,31 @@ class MultipleModelEstimator:
     def update(self, z: float) -> float:
         """Update the bank with the centroid ``z`` [px]; returns the blended estimate [px]."""
         ll = self.log_likelihood
-        for i, f in enumerate(self.filters):
-            nu = f.update(z)
-            S = f.innovation_var
-            ll[i] = -0.5 * (math.log(TWO_PI * S) + nu * nu / S)
+        if self._stacked and all(f.steady for f in self.filters):
+            nu = float(z) - self._X[:, self._im]
+            np.multiply(self._K, nu[:, None], out=self._Xp)
+            self._Xp += self._X
+            np.multiply(nu, nu, out=ll)
+            ll /= self._S
+            ll += self._logS
+            ll *= -0.5
+            for f, n_i, s_i in zip(self.filters, nu.tolist(), self._S.tolist()):
+                f.innovation, f.innovation_var = n_i, s_i
+        else:
+            for i, f in enumerate(self.filters):
+                nu = f.update(z)
+                S = f.innovation_var
+                ll[i] = -0.5 * (math.log(TWO_PI * S) + nu * nu / S)
         if len(self.filters) > 1:
-            lp = np.log(self.probabilities) + ll
-            lp -= lp.max()
-            p = np.exp(lp)
-            p /= p.sum()
-            np.maximum(p, self.floor, out=p)
-            p /= p.sum()
-            self.probabilities[:] = p
+            # Bayes' rule in the log domain (plain floats: a handful of models), then the floor.
+            # With floor 0 a model whose probability underflows to 0 stays out (log of 1e-300).
+            lp = [math.log(max(p, 1e-300)) + l for p, l in zip(self.probabilities.tolist(), ll.tolist())]
+            top = max(lp)
+            p = [math.exp(v - top) for v in lp]
+            total = sum(p)
+            p = [max(v / total, self.floor) for v in p]
+            total = sum(p)
+            self.probabilities[:] = [v / total for v in p]
         return self._blend()
 
     def skip(self) -> float:
@@ -558,11 +595,19 @@ class MultipleModelEstimator:
         return self._blend()
 
     def predict(self, v: float) -> None:
-        for f in self.filters:
-            f.predict(v)
+        """Every filter's time update with the torque ``v`` [N m]."""
+        if self._stacked and all(f.steady for f in self.filters):
+            np.dot(self._Xp, self._AT, out=self._X)
+            self._X += self._b * float(v)
+        else:
+            for f in self.filters:
+                f.predict(v)
 
     def _blend(self) -> float:
-        self.estimate = float(sum(p * f.estimate for p, f in zip(self.probabilities, self.filters)))
+        if self._stacked:
+            self.estimate = float(self.probabilities @ self._Xp[:, self._im])
+        else:
+            self.estimate = float(sum(p * f.estimate for p, f in zip(self.probabilities, self.filters)))
         return self.estimate
 
 
