@@ -122,6 +122,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         with CoSimulation() as sim:
             result = sim.run(sc, progress=bar)
+    except ScenarioError as e:  # found while reading a user's data file, before anything was written
+        _error(str(e))
+        return EXIT_BAD_INPUT
     except SimulationError as e:
         if bar.active:
             sys.stdout.write("\n")

@@ -392,13 +392,21 @@ class CoSimulation:
         # Environment, vectorised up front, linearly interpolated to the steps. The records run past
         # t_n by a margin so that the slowest case (1 Hz) brackets every step.
         span = n * h + 2.0
-        dist = env.disturbance(sc.disturbance.case, span, seeds["disturbance"], scale=sc.disturbance.scale)
-        q_k, w_k, dw_k = env.interpolate_attitude(dist, t)
         scn = sc.scintillation
-        scint = env.scintillation(scn.case, span, seeds["scintillation"], link=sc.link_budget(),
-                                  wind_speed_m_s=scn.wind_speed_m_s, zenith_deg=scn.zenith_deg,
-                                  distribution=scn.distribution, n_beams=scn.n_beams)
-        flux_k = env.interpolate_flux(scint, t)
+        try:
+            where = "disturbance.case"
+            dist = env.disturbance(sc.disturbance.case, span, seeds["disturbance"], scale=sc.disturbance.scale)
+            q_k, w_k, dw_k = env.interpolate_attitude(dist, t)
+            where = "scintillation.case"
+            scint = env.scintillation(scn.case, span, seeds["scintillation"], link=sc.link_budget(),
+                                      wind_speed_m_s=scn.wind_speed_m_s, zenith_deg=scn.zenith_deg,
+                                      distribution=scn.distribution, n_beams=scn.n_beams)
+            flux_k = env.interpolate_flux(scint, t)
+        except ValueError as e:  # a user's data file (DataFileError names its line) or a record too short
+            from .scenario import ScenarioError
+
+            case = getattr(sc, where.split(".")[0]).case
+            raise ScenarioError(f"{sc.source}: {where} = {case!r}: {e}") from None
 
         err_px = (np.random.default_rng(seeds["initial_error"]).normal(0.0, sc.initial_error.sigma_px, 2)
                   + np.asarray(sc.initial_error.offset_px))

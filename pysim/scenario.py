@@ -558,7 +558,7 @@ def run(scenario: str | Path | Scenario, seed: int | None = None, duration: floa
     Raises
     ------
     ScenarioError
-        Bad scenario or override (nothing ran).
+        Bad scenario or override, or a bad value in a user's data file (read before the first step).
     pysim.master.SimulationError
         An FMU failed; its ``.result`` holds the partial time series and the FMU's log.
     """

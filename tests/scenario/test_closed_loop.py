@@ -244,3 +244,18 @@ def test_validate_checks_the_installed_fmus(capsys, monkeypatch):
     monkeypatch.setattr(pysim, "fmu_path", missing)
     assert cli.main(["validate"]) == 1
     assert "PhotonCountingDetector (FMI 3): MISSING" in capsys.readouterr().out
+
+
+def test_bad_user_data_file_exits_2_naming_file_line_and_key(tmp_path, capsys):
+    # A user attitude file is read when the run starts: a bad value in it is bad input (exit 2), named
+    # by scenario file, key, data file and line, and nothing is written.
+    (tmp_path / "att.csv").write_text("time,q1,q2,q3,q4\n0,0,0,0,1\n1,0,0,0,nan\n2,0,0,0,1\n")
+    sc = tmp_path / "user.toml"
+    sc.write_text('[disturbance]\ncase = "att.csv"\n')
+    out = tmp_path / "out"
+    assert cli.main(["run", str(sc), "--duration", "1", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert str(sc) in err and "disturbance.case" in err and "line 3" in err and "q4" in err
+    assert not out.exists()
+    with pytest.raises(S.ScenarioError, match="line 3"):
+        pysim.run(sc, duration=1.0)
