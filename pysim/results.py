@@ -203,26 +203,33 @@ def frame_spans(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
     return steps, fr[steps]
 
 
-def centroid_noise_px(ds: xr.Dataset, mask: np.ndarray) -> np.ndarray:
-    """Estimated minus true uplink centroid, one row per frame seen at a selected, valid step [px].
+def _frames_seen(ds: xr.Dataset, mask: np.ndarray):
+    """The frames the flight software received at selected steps: step, estimate, and the mean true and
+    reference uplink positions over each frame's integration.
 
     Frame n (1-based) integrates detector steps (n-1) N .. n N - 1, N = steps_per_frame; detector step
-    j sees the spot at t_{j+1} (the plant's output after its step), so the true position of frame n is
-    the mean of rows (n-1) N + 1 .. n N of ``uplink_true``. The estimate is the one the flight software
-    produced from frame n (row where ``frame`` became n).
+    j sees the spot at t_{j+1} (the plant's output after its step), so frame n's rows of ``uplink_true``
+    are (n-1) N + 1 .. n N. Its estimate is at the row where ``frame`` became n.
     """
     spf = int(ds.attrs["steps_per_frame"])
     steps, numbers = frame_spans(ds)
-    true = ds["uplink_true"].values
-    est = ds["uplink_est"].values
-    valid = ds["uplink_valid"].values.astype(bool)
-    rows = []
-    for k, n in zip(steps, numbers):
-        lo, hi = (n - 1) * spf + 1, n * spf + 1
-        if not (mask[k] and valid[k]) or hi > true.shape[0]:
-            continue
-        rows.append(est[k] - true[lo:hi].mean(axis=0))
-    return np.array(rows).reshape(-1, 2)
+    complete = (ds.sizes["time"] - 1) // spf  # frames whose rows are all recorded
+    keep = (numbers <= complete) & mask[steps]
+    steps, numbers = steps[keep], numbers[keep]
+
+    def frame_mean(name):
+        rows = ds[name].values[1:1 + complete * spf]
+        return rows.reshape(complete, spf, 2).mean(axis=1)[numbers - 1]
+
+    return steps, ds["uplink_est"].values[steps], frame_mean("uplink_true"), frame_mean("uplink_ref")
+
+
+def centroid_noise_px(ds: xr.Dataset, mask: np.ndarray) -> np.ndarray:
+    """Estimated minus true uplink centroid [px], one row per valid frame seen at a selected step; the
+    true position is the mean over the frame's integration (see :func:`_frames_seen`)."""
+    steps, est, true, _ = _frames_seen(ds, mask)
+    valid = ds["uplink_valid"].values[steps].astype(bool)
+    return (est - true)[valid].reshape(-1, 2)
 
 
 def centroid_noise_psd(noise_px: np.ndarray, fs: float, nperseg: int = 256
@@ -264,25 +271,17 @@ def noise_driven_jitter_urad(ds: xr.Dataset, mask: np.ndarray, nperseg: int = 25
     The frame-averaged tracking error e = true - ref responds to the centroid noise n through the
     closed loop; the disturbance is independent of n, so the part of e coherent with n is the
     noise-driven jitter: its PSD is |P_ne|^2 / P_nn (Welch cross- and auto-spectra), integrated over
-    frequency. This is the measured counterpart of section 4's sqrt(PSD x loop bandwidth).
+    frequency. This is the measured counterpart of section 4's sqrt(PSD x loop bandwidth). A frame
+    without a valid centroid gives the loop no measurement (it coasts): no noise enters then. None with
+    fewer than 4 nperseg frames.
     """
-    spf = int(ds.attrs["steps_per_frame"])
-    fs = 1.0 / (float(ds.attrs["h_s"]) * spf)
-    steps, numbers = frame_spans(ds)
-    true, ref, est = (ds[v].values for v in ("uplink_true", "uplink_ref", "uplink_est"))
-    n_rows, e_rows = [], []
-    for k, n in zip(steps, numbers):
-        lo, hi = (n - 1) * spf + 1, n * spf + 1
-        if not mask[k] or hi > true.shape[0]:
-            continue
-        mean_true = true[lo:hi].mean(axis=0)
-        # A frame without a valid centroid gives the loop no measurement (it coasts): no noise enters.
-        noise = est[k] - mean_true
-        n_rows.append(np.where(np.isfinite(noise), noise, 0.0))
-        e_rows.append(mean_true - ref[lo:hi].mean(axis=0))
-    if len(n_rows) < 4 * nperseg:
+    fs = 1.0 / (float(ds.attrs["h_s"]) * int(ds.attrs["steps_per_frame"]))
+    _, est, true, ref = _frames_seen(ds, mask)
+    if est.shape[0] < 4 * nperseg:
         return None
-    nn, ee = np.array(n_rows) * URAD_PER_PX, np.array(e_rows) * URAD_PER_PX
+    noise = est - true
+    nn = np.where(np.isfinite(noise), noise, 0.0) * URAD_PER_PX
+    ee = (true - ref) * URAD_PER_PX
     out = []
     for a in range(2):
         f, pnn = scipy.signal.welch(nn[:, a], fs=fs, nperseg=nperseg)
