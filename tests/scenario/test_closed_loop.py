@@ -107,6 +107,21 @@ def test_reset_instances_repeat_a_fresh_run_bit_for_bit():
         np.testing.assert_array_equal(first.dataset[name].values, again.dataset[name].values, err_msg=name)
 
 
+def test_parallel_runs_in_threads_equal_sequential_ones():
+    # No global mutable state: two co-simulations stepping at once in two threads (the FMI calls release
+    # the GIL) give the runs they give alone.
+    from concurrent.futures import ThreadPoolExecutor
+
+    sc = S.with_overrides(S.load_scenario("paper"), duration=2.0)
+    scs = [S.with_overrides(sc, seed=s) for s in (3, 4)]
+    alone = [pysim.run(x) for x in scs]
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        together = list(pool.map(pysim.run, scs))
+    for a, b in zip(alone, together):
+        for name in a.dataset.data_vars:
+            np.testing.assert_array_equal(a.dataset[name].values, b.dataset[name].values, err_msg=name)
+
+
 @pytest.mark.slow
 def test_monte_carlo_every_seed_acquires():
     # Acquisition only: each run stops when mode 3 is reached. The FMUs are instantiated once and
