@@ -173,7 +173,10 @@ def _validate(duration: float) -> int:
 
     try:
         res = run("paper", duration=duration)
-    except (SimulationError, ScenarioError, OSError) as e:
+    except ScenarioError as e:  # --duration not a whole number of steps, ...
+        _error(str(e))
+        return EXIT_BAD_INPUT
+    except (SimulationError, OSError) as e:
         print(f"short closed-loop run: FAILED\n{e}")
         return EXIT_FAILED
     import numpy as np
