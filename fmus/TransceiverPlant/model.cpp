@@ -15,7 +15,7 @@ enum Var {
   kGimbalAngle, kGimbalRate, kPlatformR, kPlatformV, kPlatformQ, kPlatformW,    // outputs
   kPlatformQIF2PF, kFsmAngle, kFsmRate, kLvdtS, kUplinkX, kUplinkY, kDownlinkX,
   kDownlinkY, kDownlinkAz, kDownlinkEl,
-  kSeed, kNoiseDensity, kUplinkDirection, kDescriptionFile, kRtol, kAtol,       // parameters
+  kSeed, kNoiseDensity, kUplinkDirection, kDescriptionFile, kRtol, kAtol, kAtolV,  // parameters
 };
 
 using transceiver::Plant;
@@ -46,6 +46,7 @@ class TransceiverModel final : public Model {
     read(v, kUplinkDirection, p.uplink_direction_IF);
     p.rtol = v.real(kRtol)[0];
     p.atol = v.real(kAtol)[0];
+    p.atol_v = v.real(kAtolV)[0];
     std::string error;
     plant_ = Plant::create(p, error);
     if (!plant_) {
@@ -160,7 +161,8 @@ const ModelSpec& model_spec() {
         {"uplink.direction", R, C::Parameter, V::Fixed, 3, {0, 1, 0}, "", "", "inertial unit vector of the uplink beam", -1, 1},
         {"description.file", VarType::String, C::Parameter, V::Fixed, 1, {}, "", "", "system description file replacing the built-in one (absolute, or relative to resources/); empty for the built-in"},
         {"cvode.rtol", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.rtol}, "", "", "CVODE relative tolerance", 1e-14, 1e-2},
-        {"cvode.atol", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.atol}, "", "", "CVODE absolute tolerance", 1e-18, 1e-2},
+        {"cvode.atol", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.atol}, "", "", "CVODE absolute tolerance of positions and angles [m, rad]", 1e-18, 1e-2},
+        {"cvode.atol_v", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.atol_v}, "", "", "CVODE absolute tolerance of rates [m/s, rad/s]; 0: cvode.atol", 0, 1e-2},
     };
     return s;
   }();
