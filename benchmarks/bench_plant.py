@@ -40,7 +40,7 @@ def base_motion(n: int):
     return t, q, w, dw, f_vc
 
 
-def run_raw(path, n, inputs):
+def run_raw(path, n, inputs, step=True):
     md = fmpy.read_model_description(str(path))
     names = {v.name: v.valueReference for v in md.modelVariables}
     in_names = [f"basebody.q[{i}]" for i in range(1, 5)] + [f"basebody.w[{i}]" for i in range(1, 4)] + \
@@ -67,7 +67,8 @@ def run_raw(path, n, inputs):
     for k in range(n):
         buf_in[:] = table[k]
         set_real(comp, vr_in, len(in_names), val_in)
-        do_step(comp, k * H, H, 1)
+        if step:
+            do_step(comp, k * H, H, 1)
         get_real(comp, vr_out, len(out_names), val_out)
         out[k] = buf_out
     elapsed = time.perf_counter() - t0
@@ -101,17 +102,20 @@ def run_simulate_fmu(path, n, inputs):
 def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--steps", type=int, default=20000)
+    ap.add_argument("--repeat", type=int, default=3, help="best of N runs (other load only adds time)")
     args = ap.parse_args(argv)
     path = pysim.fmu_path("TransceiverPlant", 2)
     inputs = base_motion(args.steps)
-    raw, _ = run_raw(path, args.steps, inputs)
-    base = run_simulate_fmu(path, args.steps, inputs)
-    us_raw = raw / args.steps * 1e6
-    us_base = base / args.steps * 1e6
-    print(f"TransceiverPlant FMI 2, {args.steps} steps of {H * 1e3:g} ms")
-    print(f"{'driver':<32}{'us/step':>10}{'ratio':>8}")
-    print(f"{'raw fmpy calls (preallocated)':<32}{us_raw:>10.1f}{1.0:>8.2f}")
-    print(f"{'fmpy.simulate_fmu (baseline)':<32}{us_base:>10.1f}{us_base / us_raw:>8.2f}")
+    raw = min(run_raw(path, args.steps, inputs)[0] for _ in range(args.repeat))
+    overhead = min(run_raw(path, args.steps, inputs, step=False)[0] for _ in range(args.repeat))
+    base = min(run_simulate_fmu(path, args.steps, inputs) for _ in range(args.repeat))
+    us_raw, us_over, us_base = (x / args.steps * 1e6 for x in (raw, overhead, base))
+    print(f"TransceiverPlant FMI 2, {args.steps} steps of {H * 1e3:g} ms, best of {args.repeat}")
+    print(f"{'driver':<44}{'us/step':>10}{'ratio':>8}")
+    print(f"{'raw fmpy calls (preallocated), per step':<44}{us_raw:>10.1f}{1.0:>8.2f}")
+    print(f"{'  of which set/get calls and Python loop':<44}{us_over:>10.1f}{us_over / us_raw:>8.2f}")
+    print(f"{'  of which fmi2DoStep (the plant)':<44}{us_raw - us_over:>10.1f}{(us_raw - us_over) / us_raw:>8.2f}")
+    print(f"{'fmpy.simulate_fmu (baseline)':<44}{us_base:>10.1f}{us_base / us_raw:>8.2f}")
     print(f"real-time factor of the plant alone (raw): {1e3 * H * 1e3 / us_raw:.0f}x")
 
 
