@@ -24,7 +24,7 @@ the torque-to-measurement part is exactly the sampled plant the uplink loop is d
 The Kalman filter runs at the frame rate with the steady-state gain of the Riccati equation
 (``scipy.linalg.solve_discrete_are``); after the loop closes (and after missed frames) it runs the
 time-varying recursion from a prior that knows nothing of the spot's position on the array, until the
-covariance is back at the steady state.  The MMAE runs a bank of such filters with disturbance
+gain is back at the steady state.  The MMAE runs a bank of such filters with disturbance
 intensities spanning ``mmae_span``; the posterior model probabilities follow from each filter's
 innovation likelihood, with a floor so that no model dies, and the estimate is their blend.
 
