@@ -3,7 +3,7 @@
 Usage::
 
     PYSIM_BUILD_DIR=<build> PYTHONPATH=. python benchmarks/bench_estimator.py [--scenario paper]
-        [--seeds 1 2 4 5] [--duration 30] [--predict] [--margins]
+        [--seeds 1 2 4 5] [--duration 30] [--model CASE] [--predict] [--margins]
 
 For each seed, the scenario runs three times through both FMUs, with ``control.uplink.estimator`` =
 none, kalman and mmae (everything else equal: the same disturbance, scintillation and photon noise), and
@@ -29,11 +29,14 @@ def main() -> None:
     ap.add_argument("--scenario", default="paper")
     ap.add_argument("--seeds", type=int, nargs="+", default=[1])
     ap.add_argument("--duration", type=float, default=None, help="[s] default: the scenario's")
+    ap.add_argument("--model", default=None, help="control.estimator.disturbance_case (default: the scenario's)")
     ap.add_argument("--predict", action="store_true")
     ap.add_argument("--margins", action="store_true")
     args = ap.parse_args()
     kinds = ("none", "kalman", "mmae")
-    print(f"scenario {args.scenario}, duration {args.duration or 'as in the file'} s\n")
+    model = args.model or S.load_scenario(args.scenario).control.estimator.disturbance_case
+    print(f"scenario {args.scenario}, duration {args.duration or 'as in the file'} s, estimator's disturbance "
+          f"model {model}\n")
     print("| seed | estimator | mode 3 [s] | uplink jitter x, y [urad] | inertial downlink az, el [urad] | "
           "downlink focal plane x, y [urad] | centroid noise PSD [urad^2/Hz] | wall [s] |")
     print("|---|---|---|---|---|---|---|---|")
@@ -42,6 +45,7 @@ def main() -> None:
         for kind in kinds:
             sc = S.load_scenario(args.scenario)
             sc.control.uplink.estimator = kind
+            sc.control.estimator.disturbance_case = model
             t = time.perf_counter()
             s = pysim.run(sc, seed=seed, duration=args.duration).summary
             wall = time.perf_counter() - t
@@ -51,8 +55,9 @@ def main() -> None:
                 return "-" if v is None or any(x is None for x in v) else ", ".join(f"{x:.3f}" for x in v)
 
             t3 = "-" if s["t_mode3_s"] is None else f"{s['t_mode3_s']:.2f}"
-            print(f"| {seed} | {kind} | {t3} | {fmt('uplink_jitter_urad')} | {fmt('downlink_inertial_jitter_urad')} | "
-                  f"{fmt('downlink_jitter_urad')} | {fmt('centroid_noise_psd_urad2_per_hz')} | {wall:.1f} |", flush=True)
+            print(f"| {seed} | {kind} | {t3} | {fmt('uplink_jitter_urad')} | "
+                  f"{fmt('downlink_inertial_jitter_urad')} | {fmt('downlink_jitter_urad')} | "
+                  f"{fmt('centroid_noise_psd_urad2_per_hz')} | {wall:.1f} |", flush=True)
             if s["t_mode3_s"] is not None:
                 totals[kind].append(s["uplink_jitter_urad"] + s["downlink_inertial_jitter_urad"])
     print("\nmean over the seeds that reached mode 3 (uplink x, y; inertial downlink az, el) [urad]:")
@@ -60,8 +65,9 @@ def main() -> None:
         if totals[kind]:
             print(f"  {kind:7s}", ", ".join(f"{v:.3f}" for v in np.mean(totals[kind], axis=0)))
     sc = S.load_scenario(args.scenario)
+    sc.control.estimator.disturbance_case = model
     if args.predict:
-        from pysim.control import ControlConfig, design_controllers
+        from pysim.control import design_controllers
         from pysim.control.estimator import UplinkEstimator, predicted_jitter
 
         cfg = dataclasses.replace(sc.control, uplink=dataclasses.replace(sc.control.uplink, estimator="mmae"))
@@ -74,7 +80,6 @@ def main() -> None:
             cells = [f"{k} {v['total_urad']:.3f} ({v['noise_urad']:.3f}, {v['disturbance_urad']:.3f})"
                      for k, v in row.items() if k != "axis"]
             print(f"  {row['axis']}: " + "; ".join(cells))
-        del ControlConfig
     if args.margins:
         from pysim.control.estimator import estimator_margins_report
 

@@ -24,6 +24,10 @@ frame arrives.  Events: :data:`EVENT_DETECTION` ("detection"), "mode 1", "mode 2
 ``process(U, V, S, x0, y0, mode) -> result`` (``result.uplink_valid``, ``.uplink_centroid``,
 ``.downlink_centroid``, optionally ``.downlink_valid``); see :mod:`pysim.control.processing`.
 
+``config.uplink.estimator`` ("none" by default, "kalman", "mmae") puts the model-based spot estimator of
+:mod:`pysim.control.estimator` (``fsw.estimator``, an :class:`UplinkEstimator`; parameters in
+``config.estimator``) between the centroid and the uplink compensator (docs/estimation.md).
+
 ``validate(config, h=None, steps_per_frame=None, prefix="control")`` raises ValueError naming the key
 path (``control.uplink.crossover_hz = -3.0: expected ...``); ``config_from_dict`` also rejects unknown
 keys; ``describe()`` lists every key with unit, range, source and default.
@@ -52,6 +56,7 @@ from .config import (
     CommanderConfig,
     ControlConfig,
     DownlinkLoopConfig,
+    EstimatorConfig,
     GimbalLoopConfig,
     LocalLoopConfig,
     PlantModelConfig,
@@ -63,6 +68,7 @@ from .config import (
     validate,
 )
 from .design import Designs, SampledLoop, design_controllers, margins_report
+from .estimator import UplinkEstimator
 from .filters import DiscreteFilter, Margins, bessel_profile, loop_margins
 from .flight import Commands, FlightSoftware, Frame
 from .linear_plant import core_linearization, full_plant_loops, plant_model_from_core
@@ -83,6 +89,7 @@ __all__ = [
     "Designs",
     "DiscreteFilter",
     "DownlinkLoopConfig",
+    "EstimatorConfig",
     "FlightSoftware",
     "Frame",
     "GimbalLoopConfig",
@@ -96,6 +103,7 @@ __all__ = [
     "SampledLoop",
     "Spiral",
     "SpiralConfig",
+    "UplinkEstimator",
     "UplinkLoopConfig",
     "bessel_profile",
     "config_from_dict",

@@ -349,7 +349,7 @@ class KalmanFilter:
     Lifecycle: ``reset()`` -> per frame ``update(z)`` (or ``skip()`` without a measurement), read
     ``estimate``, then ``predict(v)`` with the torque computed from it.  ``restart()`` replaces the
     covariance by the steady state plus an uninformed spot position and rate (the loop has just closed);
-    the filter then runs the time-varying recursion until the covariance is back at the steady state.
+    the filter then runs the time-varying recursion until the gain is back at the steady state.
 
     Attributes
     ----------

@@ -38,7 +38,8 @@ def test_default_is_the_raw_loop_and_bad_values_name_the_key(fake_processing):
     assert cfg.uplink.estimator == "none"
     fsw = FlightSoftware(cfg, np.eye(6), np.eye(6), H, SPF, fake_processing())
     assert fsw.estimator is None
-    assert config_from_dict({"uplink": {"estimator": "mmae"}, "estimator": {"mmae_models": 3}}).estimator.mmae_models == 3
+    cfg = config_from_dict({"uplink": {"estimator": "mmae"}, "estimator": {"mmae_models": 3}})
+    assert cfg.uplink.estimator == "mmae" and cfg.estimator.mmae_models == 3
     with pytest.raises(ValueError, match="control.uplink.estimator = 'kalmann': expected one of 'none', 'kalman', "
                                          "'mmae'"):
         config_from_dict({"uplink": {"estimator": "kalmann"}})
@@ -206,6 +207,32 @@ def test_restart_locks_on_and_returns_to_the_steady_gain():
 
 
 # --------------------------------------------------------------------------------------- MMAE
+def test_stacked_bank_equals_the_filters_one_by_one():
+    """The bank's steady-state shortcut (stacked states) gives what the filters give one by one,
+    through a restart, its time-varying frames, a dropout and the steady state (1e-12 px)."""
+    _, est = _estimator(_cfg("mmae"))
+    bank = est.axes[1]
+    assert bank._stacked
+    alone = E.MultipleModelEstimator([E.KalmanFilter(f.model) for f in bank.filters], bank.floor)
+    alone._stacked = False
+    rng = np.random.default_rng(5)
+    for b in (bank, alone):
+        b.reset()
+    for n in range(1500):
+        z = 40.0 + 0.2 * math.sin(n / 50.0) + rng.normal(0.0, 0.17)
+        v = 1e-6 * math.cos(n / 70.0)
+        if n == 100:
+            bank.restart(E.ARRAY_PX, 3.0)
+            alone.restart(E.ARRAY_PX, 3.0)
+        est_b = bank.skip() if 700 <= n < 710 else bank.update(z)
+        est_a = alone.skip() if 700 <= n < 710 else alone.update(z)
+        assert est_b == pytest.approx(est_a, abs=1e-12)
+        np.testing.assert_allclose(bank.probabilities, alone.probabilities, atol=1e-12)
+        bank.predict(v)
+        alone.predict(v)
+    assert all(f.steady for f in bank.filters)
+
+
 def _lifted_data(models, which, rng) -> np.ndarray:
     """Centroids from the frame-rate model, the process noise of ``models[which[n]]`` in frame n."""
     roots = []
