@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import ctypes
+import itertools
 import os
 import shutil
 from pathlib import Path
@@ -35,6 +36,12 @@ def product_fmus() -> list[str]:
     return [n for n in pysim.FMU_NAMES if (REPO / "fmus" / n / "CMakeLists.txt").is_file()]
 
 
+# fmpy's logger proxy (which formats FMI 2's variadic messages) keeps one process-wide Python logger, so every
+# FMI 2 instance's messages reach the callback registered last: route them by instance name instead.
+_FMI2_DRIVERS: dict[str, "Driver"] = {}
+_instances = itertools.count()
+
+
 class Driver:
     """One FMU instance driven through fmpy's low-level classes, FMI 2 or 3, with its log captured."""
 
@@ -44,13 +51,17 @@ class Driver:
         self.version = 2 if self.md.fmiVersion.startswith("2") else 3
         self.vars = {v.name: v for v in self.md.modelVariables}
         self.messages: list[tuple[int, str]] = []
-        common = dict(guid=self.md.guid, unzipDirectory=str(unzipdir), instanceName=instance_name,
+        self.instance_name = f"{instance_name}-{next(_instances)}"  # unique, for the log routing
+        common = dict(guid=self.md.guid, unzipDirectory=str(unzipdir), instanceName=self.instance_name,
                       modelIdentifier=self.md.coSimulation.modelIdentifier)
         if self.version == 2:
             self.fmu = FMU2Slave(**common)
 
             def logger(env, name, status, category, message):
-                self.messages.append((status, message.decode()))
+                target = _FMI2_DRIVERS.get(name.decode(), self)
+                target.messages.append((status, message.decode()))
+
+            _FMI2_DRIVERS[self.instance_name] = self
 
             self._callbacks = fmi2CallbackFunctions()
             self._callbacks.logger = fmi2CallbackLoggerTYPE(logger)
