@@ -636,6 +636,11 @@ def write_builtins(control_defaults: bool = True) -> list[Path]:
         sc.disturbance.case = data.get("disturbance", {}).get("case", sc.disturbance.case)
         sc.scintillation.case = data.get("scintillation", {}).get("case", sc.scintillation.case)
         sc.detector.background_file = data.get("detector", {}).get("background_file", "")
+        # The estimator's disturbance model must be the run's own (docs/estimation.md: a wrong one hurts).
+        from .environment import DISTURBANCE_CASES
+
+        if control_defaults and sc.disturbance.case in DISTURBANCE_CASES:
+            sc.control.estimator.disturbance_case = sc.disturbance.case
         path.write_text(_BUILTIN_HEADER.format(name=name) + to_toml(sc))
         written.append(path)
     return written
