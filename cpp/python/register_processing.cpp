@@ -7,6 +7,7 @@
 #include <stdexcept>
 #include <string>
 
+#include "pysim/processing/phase.hpp"
 #include "pysim/processing/processor.hpp"
 #include "pysim/processing/statistics.hpp"
 
@@ -71,6 +72,13 @@ py::dict result_dict(const FrameResult& r) {
   d["sum_S"] = sumS;
   d["role"] = role;
   d["npix"] = npix;
+  d["phase_locked"] = r.phase_locked;
+  d["uplink_phase_locked"] = r.uplink_phase_locked;
+  d["phase"] = r.phase;
+  d["phase_error_std"] = r.phase_error_std;
+  d["phase_amplitude"] = r.phase_amplitude;
+  d["phase_measured"] = r.phase_measured;
+  d["uplink_signal"] = r.uplink_signal;
   return d;
 }
 
@@ -98,6 +106,11 @@ void register_processing(py::module_& m) {
       .value("Downlink", WindowRole::Downlink)
       .value("Background", WindowRole::Background);
 
+  py::enum_<CentroidStatistic>(p, "CentroidStatistic")
+      .value("Detection", CentroidStatistic::Detection, "eq 23 with the detection statistic W")
+      .value("PhaseLocked", CentroidStatistic::PhaseLocked,
+             "mode 3 uplink: eq 23 with L = a U + b V at the tracked phase once locked (section 5)");
+
   py::class_<Config>(p, "Config", "Processing configuration (fields and units: docs/processing.md)")
       .def(py::init<>())
       .def_readwrite("statistic", &Config::statistic)
@@ -116,13 +129,66 @@ void register_processing(py::module_& m) {
       .def_readwrite("background_gain", &Config::background_gain)
       .def_readwrite("downlink_subtract_background", &Config::downlink_subtract_background)
       .def_readwrite("downlink_detect_sigma", &Config::downlink_detect_sigma)
+      .def_readwrite("centroid_statistic", &Config::centroid_statistic)
+      .def_readwrite("frame_time", &Config::frame_time)
+      .def_readwrite("phase_loop_order", &Config::phase_loop_order)
+      .def_readwrite("phase_loop_bandwidth", &Config::phase_loop_bandwidth)
+      .def_readwrite("phase_lock_max_error", &Config::phase_lock_max_error)
+      .def_readwrite("phase_hold_frames", &Config::phase_hold_frames)
+      .def_readwrite("phase_min_snr", &Config::phase_min_snr)
       .def("check", [](const Config& c) { return check(c); }, "'' if valid, else the reason");
+
+  py::class_<PhaseLoopParams>(p, "PhaseLoopParams", "Parameters of the beacon-phase tracker (phase.hpp)")
+      .def(py::init<>())
+      .def_readwrite("order", &PhaseLoopParams::order)
+      .def_readwrite("bandwidth", &PhaseLoopParams::bandwidth)
+      .def_readwrite("frame_time", &PhaseLoopParams::frame_time)
+      .def_readwrite("lock_max_error", &PhaseLoopParams::lock_max_error)
+      .def_readwrite("hold_frames", &PhaseLoopParams::hold_frames)
+      .def("check", [](const PhaseLoopParams& q) { return check(q); }, "'' if valid, else the reason");
+  py::class_<PhaseLoopGains>(p, "PhaseLoopGains", "Loop gains of the phase tracker")
+      .def_readonly("k1", &PhaseLoopGains::k1)
+      .def_readonly("k2", &PhaseLoopGains::k2)
+      .def_readonly("variance_gain", &PhaseLoopGains::variance_gain)
+      .def_readonly("ka", &PhaseLoopGains::ka)
+      .def_readonly("settle_frames", &PhaseLoopGains::settle_frames);
+  py::class_<PhaseTracker>(p, "PhaseTracker", "Frame-domain phase-locked loop on window sums (section 5)")
+      .def(py::init<const PhaseLoopParams&>(), py::arg("params"))
+      .def_property_readonly("params", &PhaseTracker::params)
+      .def_property_readonly("gains", &PhaseTracker::gains)
+      .def("reset", &PhaseTracker::reset)
+      .def_property_readonly("initialised", &PhaseTracker::initialised)
+      .def_property_readonly("phase", &PhaseTracker::phase)
+      .def_property_readonly("rate", &PhaseTracker::rate)
+      .def_property_readonly("amplitude", &PhaseTracker::amplitude)
+      .def_property_readonly("error_std", &PhaseTracker::error_std)
+      .def_property_readonly("updates", &PhaseTracker::updates)
+      .def_property_readonly("frames_since_update", &PhaseTracker::frames_since_update)
+      .def_property_readonly("locked", &PhaseTracker::locked)
+      .def("update", &PhaseTracker::update, py::arg("sum_U"), py::arg("sum_V"), py::arg("sum_S"),
+           "Feeds one frame's window sums; returns the phase measurement [slots] or NaN")
+      .def("coast", &PhaseTracker::coast);
+  p.def("phase_direction", [](double phi) {
+        const PhaseDirection d = phase_direction(phi);
+        return py::make_tuple(d.u, d.v);
+      }, py::arg("phi"), "(E[U], E[V]) per signal count at counter phase phi [slots]");
+  p.def("linear_weights", [](double phi) {
+        const LinearWeights w = linear_weights(phi);
+        return py::make_tuple(w.a, w.b);
+      }, py::arg("phi"), "(a, b) of L = a U + b V at phase phi");
+  p.def("diamond_phase", &diamond_phase, py::arg("u"), py::arg("v"));
+  p.def("wrap_phase", &wrap_phase, py::arg("phi"));
+  p.def("wrap_phase_error", &wrap_phase_error, py::arg("e"));
+  p.def("phase_loop_gains", &phase_loop_gains, py::arg("params"));
+  p.def("phase_loop_variance_gain", &phase_loop_variance_gain, py::arg("k1"), py::arg("k2"));
+  p.def("phase_loop_params", &phase_loop_params, py::arg("config"));
 
   py::class_<Processor>(p, "Processor", "Per-frame processing with its state (background, AND, Schmitt)")
       .def(py::init<const Config&>(), py::arg("config"))
       .def_property_readonly("config", &Processor::config)
       .def("reset", &Processor::reset)
       .def_property_readonly("background_estimate", &Processor::background_estimate)
+      .def_property_readonly("phase_tracker", &Processor::phase_tracker, py::return_value_policy::reference_internal)
       .def("threshold", &Processor::threshold, py::arg("mu"), py::arg("npix") = 16)
       .def("release_threshold", &Processor::release_threshold, py::arg("mu"), py::arg("npix") = 16)
       .def("layout",

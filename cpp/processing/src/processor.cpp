@@ -96,8 +96,32 @@ std::string check(const Config& c) {
     return field("background_gain", c.background_gain, "0 < gain <= 1");
   if (!std::isfinite(c.downlink_detect_sigma) || c.downlink_detect_sigma < 0.0)
     return field("downlink_detect_sigma", c.downlink_detect_sigma, "a finite number >= 0");
-  return "";
+  if (static_cast<int>(c.centroid_statistic) < 0 || static_cast<int>(c.centroid_statistic) > 1)
+    return field("centroid_statistic", static_cast<int>(c.centroid_statistic), "Detection (0) or PhaseLocked (1)");
+  if (!std::isfinite(c.phase_min_snr) || c.phase_min_snr < 0.0)
+    return field("phase_min_snr", c.phase_min_snr, "a finite number >= 0");
+  return check(phase_loop_params(c));
 }
+
+PhaseLoopParams phase_loop_params(const Config& c) {
+  PhaseLoopParams p;
+  p.order = c.phase_loop_order;
+  p.bandwidth = c.phase_loop_bandwidth;
+  p.frame_time = c.frame_time;
+  p.lock_max_error = c.phase_lock_max_error;
+  p.hold_frames = c.phase_hold_frames;
+  return p;
+}
+
+namespace {
+// The tracker's parameters once the whole configuration has been checked (so that the first bad field is the
+// one reported, whichever it is).
+PhaseLoopParams checked_phase_params(const Config& c) {
+  const std::string err = check(c);
+  if (!err.empty()) throw std::invalid_argument(err);
+  return phase_loop_params(c);
+}
+}  // namespace
 
 Status make_layout(const Config& c, int mode, double ux, double uy, double dx, double dy, Layout& out) noexcept {
   mode1_layout(out);
@@ -149,9 +173,7 @@ Status make_layout(const Config& c, int mode, double ux, double uy, double dx, d
   return Status::Ok;
 }
 
-Processor::Processor(const Config& c) : c_(c) {
-  const std::string err = check(c_);
-  if (!err.empty()) throw std::invalid_argument(err);
+Processor::Processor(const Config& c) : c_(c), phase_(checked_phase_params(c)) {
   detect_[0] = make_curve(c_.pfa, 16);
   release_[0] = c_.schmitt ? make_curve(c_.schmitt_release_pfa, 16) : detect_[0];
   if (c_.track_window == 2) {
@@ -210,6 +232,7 @@ void Processor::reset() noexcept {
   history_ = 0;
   frames_ = 0;
   schmitt_state_ = false;
+  phase_.reset();
 }
 
 Status Processor::process(int mode, const int32_t* x0, const int32_t* y0, const double* U, const double* V,
@@ -222,18 +245,23 @@ Status Processor::process(int mode, const int32_t* x0, const int32_t* y0, const 
   for (int k = 0; k < kWindows; ++k)
     if (x0[k] >= 0 && (x0[k] > kMaxWindowOrigin || y0[k] < 0 || y0[k] > kMaxWindowOrigin)) return Status::BadLayout;
 
-  // Per-window sums: eq 22's Z, eq 23's first moments of W, and S (and its moments for the downlink).
+  // Per-window sums: eq 22's Z, eq 23's first moments of W, and S (and its moments for the downlink); the
+  // sums of U and V and their first moments, from which the linear statistic L = a U + b V of any phase
+  // follows without a second pass (section 5, phase.hpp).
   double sx_s[kWindows], sy_s[kWindows];
+  double su[kWindows], sv[kWindows], sux[kWindows], suy[kWindows], svx[kWindows], svy[kWindows];
   for (int k = 0; k < kWindows; ++k) {
     WindowResult& w = out.window[k];
     w.role = window_role(mode, k, x0[k]);
     sx_s[k] = sy_s[k] = 0.0;
+    su[k] = sv[k] = sux[k] = suy[k] = svx[k] = svy[k] = 0.0;
     if (w.role == WindowRole::Off) continue;
     // 2 x 2 tracking windows (section 5): the central 2 x 2 pixels of the 4 x 4 readout, in mode 3.
     const bool small = mode == 3 && c_.track_window == 2 && (w.role == WindowRole::Uplink || w.role == WindowRole::Downlink);
     const int a = small ? 1 : 0, b = small ? 3 : kWindowSide;
     w.npix = (b - a) * (b - a);
     double z = 0.0, zx = 0.0, zy = 0.0, s = 0.0, sx = 0.0, sy = 0.0;
+    double u = 0.0, ux = 0.0, uy = 0.0, v = 0.0, vx = 0.0, vy = 0.0;
     for (int i = a; i < b; ++i)
       for (int j = a; j < b; ++j) {
         const int o = kWindowPixels * k + kWindowSide * i + j;
@@ -244,8 +272,20 @@ Status Processor::process(int mode, const int32_t* x0, const int32_t* y0, const 
         s += S[o];
         sx += (j + 0.5) * S[o];
         sy += (i + 0.5) * S[o];
+        u += U[o];
+        ux += (j + 0.5) * U[o];
+        uy += (i + 0.5) * U[o];
+        v += V[o];
+        vx += (j + 0.5) * V[o];
+        vy += (i + 0.5) * V[o];
       }
     if (!std::isfinite(z) || !std::isfinite(s)) return Status::BadInput;
+    su[k] = u;
+    sv[k] = v;
+    sux[k] = ux;
+    suy[k] = uy;
+    svx[k] = vx;
+    svy[k] = vy;
     w.Z = z;
     w.sum_S = s;
     const double centre = 0.5 * (a + b);
@@ -313,6 +353,46 @@ Status Processor::process(int mode, const int32_t* x0, const int32_t* y0, const 
     } else {
       out.uplink_valid_raw = ws.valid;  // eq 30 (mode 1) or the one uplink window (mode 3)
     }
+  }
+
+  // Section 5: the phase tracker's state from earlier frames gives this frame's linear statistic
+  // L = a U + b V (phase.hpp), E[L] = the pixel's beacon counts, 0 for unmodulated light.
+  out.phase_locked = phase_.locked();
+  out.phase = phase_.phase();
+  out.phase_error_std = phase_.error_std();
+  out.phase_amplitude = phase_.amplitude();
+  out.phase_measured = kNaN;
+  out.uplink_signal = kNaN;
+  if (kstar >= 0 && phase_.initialised()) {
+    const LinearWeights lw = linear_weights(out.phase);
+    const double sl = lw.a * su[kstar] + lw.b * sv[kstar];
+    out.uplink_signal = sl;
+    // eq 23 with L in place of W, mode 3's uplink window, once locked. A frame whose sum of L is not clearly
+    // positive (Var(sum L) = (a^2 + b^2) E[sum S]) keeps W's centroid: the ratio would be noise over noise.
+    const double sd = std::sqrt((lw.a * lw.a + lw.b * lw.b) * std::max(out.window[kstar].sum_S, 0.0));
+    if (mode == 3 && c_.centroid_statistic == CentroidStatistic::PhaseLocked && out.phase_locked && sl > 0.0 &&
+        sl >= c_.phase_min_snr * sd) {
+      out.uplink_x = x0[kstar] + (lw.a * sux[kstar] + lw.b * svx[kstar]) / sl;
+      out.uplink_y = y0[kstar] + (lw.a * suy[kstar] + lw.b * svy[kstar]) / sl;
+      out.uplink_phase_locked = true;
+    }
+  }
+  // Feed the tracker with the window sums where the beacon was detected this frame (eq 22): window k* in
+  // modes 1 and 3, the valid windows together in mode 2; other frames coast.
+  if (out.uplink_valid_raw) {
+    double fu = su[kstar], fv = sv[kstar], fs = out.window[kstar].sum_S;
+    if (mode == 2) {
+      fu = fv = fs = 0.0;
+      for (int k = 0; k < kWindows; ++k)
+        if (out.window[k].valid) {
+          fu += su[k];
+          fv += sv[k];
+          fs += out.window[k].sum_S;
+        }
+    }
+    out.phase_measured = phase_.update(fu, fv, fs);
+  } else {
+    phase_.coast();
   }
 
   // Consistency checks of section 3.1: the optional Schmitt trigger on Z(k*), then the AND of the last

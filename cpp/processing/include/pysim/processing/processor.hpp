@@ -13,6 +13,10 @@
 //  - Window roles follow from the mode: in modes 1 and 2 every active window looks for the uplink; in mode 3
 //    window 0 is the uplink window, window 1 the downlink window and any other active window only samples
 //    the background.
+//  - Section 5's phase-locked option (phase.hpp): a loop tracks the beacon's phase relative to the counters from
+//    the (sum U, sum V) of the window that holds the beacon, on every frame whose uplink flag is raised; with
+//    centroid_statistic = PhaseLocked the mode 3 uplink centroid uses the linear statistic L = a U + b V at the
+//    tracked phase once the tracker reports lock, and W before. Detection (eq 22) keeps W in every case.
 #pragma once
 
 #include <array>
@@ -20,6 +24,7 @@
 #include <string>
 #include <vector>
 
+#include "pysim/processing/phase.hpp"
 #include "pysim/processing/statistics.hpp"
 
 namespace pysim::processing {
@@ -54,6 +59,11 @@ enum class Mode2Weighting : int {
   Equal = 1,  //!< eq 33 divided by the number of valid windows
 };
 
+enum class CentroidStatistic : int {
+  Detection = 0,    //!< eq 23 with the detection statistic W (Config::statistic)
+  PhaseLocked = 1,  //!< mode 3 uplink: eq 23 with the linear L at the tracked phase once locked, else W
+};
+
 struct Config {
   Statistic statistic = Statistic::SquareLaw;            //!< W of section 2.5
   ThresholdMethod threshold = ThresholdMethod::ChiSquare;  //!< eq 22 variant
@@ -72,7 +82,20 @@ struct Config {
   bool downlink_subtract_background = false;  //!< S - background in the downlink centroid (paper: plain S)
   double downlink_detect_sigma = 5.0;  //!< [-] downlink valid if its window's excess S exceeds this many
                                        //!< Poisson standard deviations of the background
+  // Section 5: the beacon-phase tracker and the phase-locked centroid (phase.hpp). The tracker always runs
+  // (its state is reported); only centroid_statistic = PhaseLocked lets it change a centroid.
+  CentroidStatistic centroid_statistic = CentroidStatistic::Detection;
+  double frame_time = 0.01;          //!< [s] time between frames (DESIGN: 10 ms), for the loop bandwidth
+  int phase_loop_order = 2;          //!< [-] 1 (phase) or 2 (phase and rate: follows a clock-rate offset)
+  double phase_loop_bandwidth = 1.0; //!< [Hz] one-sided noise bandwidth B_L of the tracker
+  double phase_lock_max_error = 0.1; //!< [slots] lock when the predicted tracking-error std is below this
+  int phase_hold_frames = 100;       //!< [frames] frames without a flagged window before the tracker restarts
+  double phase_min_snr = 1.0;        //!< [-] a locked frame keeps W unless its window's sum of L exceeds this
+                                     //!< many standard deviations (sqrt((a^2 + b^2) sum S))
 };
+
+//! The tracker's parameters from the Config fields phase_* and frame_time.
+PhaseLoopParams phase_loop_params(const Config& c);
 
 //! "" if the configuration is valid, else a message naming the field, its value and what was expected.
 std::string check(const Config& c);
@@ -111,6 +134,8 @@ struct FrameResult {
   int k_star = -1;              //!< eq 30: argmax Z(k) over uplink windows (mode 3: the uplink window)
   bool uplink_valid_raw = false;  //!< F_R of eq 30 (mode 1), eq 32 (mode 2) or the uplink window (mode 3)
   bool uplink_valid = false;    //!< after the optional Schmitt trigger and the AND over and_samples frames
+  bool phase_locked = false;         //!< the phase tracker's lock indicator (section 5, phase.hpp)
+  bool uplink_phase_locked = false;  //!< uplink_x/y are the phase-locked linear centroid (else W's)
   double uplink_x = 0.0;        //!< [px] eq 31 (mode 1, 3) or eq 33 (mode 2); NaN without uplink window
   double uplink_y = 0.0;
   bool downlink_valid = false;  //!< mode 3: the downlink window sees the downlink above the background
@@ -118,6 +143,13 @@ struct FrameResult {
   double downlink_y = 0.0;
   double background = 0.0;      //!< [counts/pixel/frame] global background used for this frame's thresholds
   double threshold = 0.0;       //!< [counts^2] gamma of a full window at that background
+  // Phase tracker (section 5; phase.hpp): the state this frame was processed with (from earlier frames).
+  double phase = 0.0;                //!< [slots] tracked counter phase in [0, 4); NaN before the tracker starts
+  double phase_error_std = 0.0;      //!< [slots] predicted std of the tracking error (infinite before a start)
+  double phase_amplitude = 0.0;      //!< [counts] smoothed in-phase signal of the tracked window
+  double phase_measured = 0.0;       //!< [slots] this frame's phase detector output; NaN if not fed
+  double uplink_signal = 0.0;        //!< [counts] sum of L over window k*'s pixels at the tracked phase (NaN
+                                     //!< before the tracker starts): the beacon's counts in that window
 };
 
 class Processor {
@@ -126,7 +158,7 @@ class Processor {
   explicit Processor(const Config& c);
 
   const Config& config() const { return c_; }
-  //! Forgets the background estimate, the AND history and the Schmitt state.
+  //! Forgets the background estimate, the AND history, the Schmitt state and the phase tracker.
   void reset() noexcept;
 
   //! Processes one frame. U, V, S hold kReadPixels values each in ICD order. Never allocates or throws.
@@ -144,6 +176,7 @@ class Processor {
   double threshold(double mu, int npix) const noexcept { return lookup(detect_[npix == 4 ? 1 : 0], mu); }
   double release_threshold(double mu, int npix) const noexcept { return lookup(release_[npix == 4 ? 1 : 0], mu); }
   double background_estimate() const noexcept { return background_; }  //!< < 0 until the first frame
+  const PhaseTracker& phase_tracker() const noexcept { return phase_; }  //!< state for the next frame
 
  private:
   // gamma(mu) = mu * a + b for Gaussian and chi-square (exact in mu); a table of gamma / mu over a
@@ -164,6 +197,7 @@ class Processor {
   uint32_t history_ = 0;     // raw flags of the last frames, bit 0 the newest
   int frames_ = 0;           // frames since reset, saturating
   bool schmitt_state_ = false;
+  PhaseTracker phase_;
 };
 
 }  // namespace pysim::processing
