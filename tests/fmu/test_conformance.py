@@ -20,6 +20,24 @@ ALLOWED_NEEDED = {"libc.so.6", "libm.so.6", "libdl.so.2", "libpthread.so.0", "ld
 H = 0.001
 STEPS = 60
 
+# Constant inputs that set each model in motion, so that the comparisons below see real dynamics (the plant
+# slews and its coils push; the detector counts a beacon) rather than a model at rest.
+EXCITATION = {
+    "GlueTestOscillator": {"u": [0.5, -0.2], "gain": [2, 1]},
+    "TransceiverPlant": {"basebody.w": [2e-4, -1e-4, 3e-4], "basebody.dw": [1e-3, 2e-3, -1e-3],
+                         "voicecoil.f": [1e-2, -2e-2, 5e-3, 1e-2, 0.0, -1e-2], "fsm.tau": [1e-5, -2e-5],
+                         "gimbal.tau": [1e-3, -1e-3]},
+    "PhotonCountingDetector": {"uplink.flux": 1e5, "uplink.x": 8.3, "uplink.y": 7.6, "downlink.flux": 1e6},
+}
+
+
+def excite(d):
+    """Sets the model's EXCITATION inputs on a Driver; returns {name: values} for other importers."""
+    inputs = EXCITATION[d.md.modelName]
+    for name, values in inputs.items():
+        d.set(name, values)
+    return inputs
+
 
 def all_fmus():
     fmus = [pytest.param(lambda v=v: glue_test_fmu(v), id=f"glue-fmi{v}") for v in (2, 3)]
@@ -60,6 +78,7 @@ def test_binary_is_self_contained(get_path, tmp_path):
 
 def _fmpy_run(make_driver, path, steps=STEPS):
     d = make_driver(path)
+    excite(d)
     d.initialize()
     out = []
     for _ in range(steps):
@@ -98,6 +117,8 @@ def test_interleaved_instances_match_one_alone(get_path, make_driver):
     path = get_path()
     _, alone = _fmpy_run(make_driver, path)
     a, b = make_driver(path, "a"), make_driver(path, "b")
+    excite(a)
+    excite(b)
     a.initialize()
     b.initialize()
     ya, yb = [], []
@@ -126,6 +147,14 @@ def test_libcosim_matches_fmpy(get_path, make_driver):
         vrs += d._refs(n)[0]
     execution = CosimExecution.from_step_size(step_size=int(round(H * 1e9)))
     slaves = [execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=f"s{i}")) for i in range(2)]
+    for name, values in EXCITATION[d.md.modelName].items():
+        refs, typ, _ = d._refs(name)
+        for vr, value in zip(refs, np.atleast_1d(values).tolist()):
+            for s in slaves:
+                if typ in ("Integer", "Int32"):
+                    assert execution.integer_initial_value(slave_index=s, variable_reference=vr, value=int(value))
+                else:
+                    assert execution.real_initial_value(slave_index=s, variable_reference=vr, value=float(value))
     observer = CosimObserver.create_last_value()
     execution.add_observer(observer)
     for k in range(STEPS):
