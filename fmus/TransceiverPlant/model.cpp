@@ -15,7 +15,7 @@ enum Var {
   kGimbalAngle, kGimbalRate, kPlatformR, kPlatformV, kPlatformQ, kPlatformW,    // outputs
   kPlatformQIF2PF, kFsmAngle, kFsmRate, kLvdtS, kUplinkX, kUplinkY, kDownlinkX,
   kDownlinkY, kDownlinkAz, kDownlinkEl,
-  kSeed, kNoiseDensity, kUplinkDirection, kDescriptionFile, kRtol, kAtol, kAtolV,  // parameters
+  kSeed, kNoiseDensity, kUplinkDirection, kDescriptionFile, kRtol, kAtol, kAtolV, kMaxSteps,  // parameters
 };
 
 using transceiver::Plant;
@@ -47,6 +47,7 @@ class TransceiverModel final : public Model {
     p.rtol = v.real(kRtol)[0];
     p.atol = v.real(kAtol)[0];
     p.atol_v = v.real(kAtolV)[0];
+    p.max_steps = v.integer(kMaxSteps)[0];
     std::string error;
     plant_ = Plant::create(p, error);
     if (!plant_) {
@@ -163,6 +164,10 @@ const ModelSpec& model_spec() {
         {"cvode.rtol", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.rtol}, "", "", "CVODE relative tolerance", 1e-14, 1e-2},
         {"cvode.atol", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.atol}, "", "", "CVODE absolute tolerance of positions and angles [m, rad]", 1e-18, 1e-2},
         {"cvode.atol_v", R, C::Parameter, V::Fixed, 1, {transceiver::PlantParams{}.atol_v}, "", "", "CVODE absolute tolerance of rates [m/s, rad/s]; 0: cvode.atol", 0, 1e-2},
+        {"cvode.max_steps", VarType::Integer, C::Parameter, V::Fixed, 1,
+         {static_cast<double>(transceiver::PlantParams{}.max_steps)}, "", "",
+         "CVODE internal steps allowed per communication step (more: the step fails with CVODE's message)", 1,
+         1e9},
     };
     return s;
   }();
