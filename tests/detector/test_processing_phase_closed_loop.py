@@ -1,0 +1,116 @@
+"""Closed-loop effect of section 5's phase-locked centroid: the built-in ``paper`` scenario (60 s, seed 1) with
+the default processing (W over 4 x 4 pixels), with 2 x 2 tracking pixels (W), and with the phase-locked
+linear centroid over 2 x 2 pixels. Numbers in docs/processing.md.
+
+The scenario's [processing] table has no key for the new Config fields yet (pysim/scenario.py maps only its
+own fields), so the runs replace the master's processing object (``CoSimulation.make_processing``, one of the
+pieces the master lets a test replace) with one built from the scenario's table plus the new fields.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+import pysim
+from pysim import _core
+from pysim.master import CoSimulation, ProcessingAdapter, processing_config
+
+proc = _core.processing
+URAD_PER_PX = 8.0
+
+
+class RecordingProcessor:
+    """A Processor that keeps each frame's phase-lock flags (the adapter needs layout, process, reset)."""
+
+    def __init__(self, config):
+        self.processor = proc.Processor(config)
+        self.frames: list[tuple[int, bool, bool]] = []
+
+    def layout(self, *args):
+        return self.processor.layout(*args)
+
+    def reset(self):
+        self.processor.reset()
+
+    def process(self, U, V, S, x0, y0, mode):
+        d = self.processor.process(U, V, S, x0, y0, mode)
+        self.frames.append((int(mode), bool(d["phase_locked"]), bool(d["uplink_phase_locked"])))
+        return d
+
+
+class ProcessingOverride(CoSimulation):
+    """The master with the scenario's processing plus Config fields the scenario cannot set yet."""
+
+    def __init__(self, **fields):
+        super().__init__()
+        self.fields = fields
+        self.recorder: RecordingProcessor | None = None
+
+    def make_processing(self, scenario):
+        adapter = ProcessingAdapter(scenario.processing)
+        c = processing_config(scenario.processing)
+        c.frame_time = scenario.rates.h_s * scenario.rates.steps_per_frame
+        for key, value in self.fields.items():
+            setattr(c, key, value)
+        self.recorder = RecordingProcessor(c)
+        adapter.processor = self.recorder
+        return adapter
+
+
+def run(track, **fields):
+    sc = pysim.load_scenario("paper")
+    sc.processing.track_window = track
+    with ProcessingOverride(**fields) as sim:
+        result = sim.run(sc)
+    return result, sim.recorder
+
+
+def mean_uplink_error_urad(ds):
+    """Mean of true minus reference uplink spot in mode 3 after the scenario's settling time [urad]."""
+    t = ds["time"].values
+    mode3 = ds["mode"].values == 3
+    t3 = t[np.argmax(mode3)]
+    keep = mode3 & (t >= t3 + 5.0)
+    return (ds["uplink_true"].values - ds["uplink_ref"].values)[keep].mean(axis=0) * URAD_PER_PX
+
+
+@pytest.mark.slow
+def test_phase_locked_centroid_in_the_paper_scenario():
+    plain = pysim.run("paper")
+    default, rec_default = run(4)
+    w2, _ = run(2)
+    pl, rec_pl = run(2, centroid_statistic=proc.CentroidStatistic.PhaseLocked)
+
+    # The tracker runs in every processor but changes nothing unless selected: the replaced processing with
+    # the default statistic is the plain run, bit for bit.
+    assert np.array_equal(default.dataset["uplink_est"].values, plain.dataset["uplink_est"].values,
+                          equal_nan=True)
+    assert default.summary["uplink_jitter_urad"] == plain.summary["uplink_jitter_urad"]
+    # Acquisition keeps W (eq 22): mode 3 is reached at the same time.
+    assert pl.summary["t_mode3_s"] == default.summary["t_mode3_s"] == w2.summary["t_mode3_s"]
+
+    # The tracker locks during mode 2 (it is fed by the flagged windows), so mode 3 uses the linear centroid
+    # from its first frames on.
+    modes = np.array([m for m, _, _ in rec_pl.frames])
+    used = np.array([u for _, _, u in rec_pl.frames])
+    locked = np.array([lk for _, lk, _ in rec_pl.frames])
+    assert locked[modes == 2][-1]
+    assert used[modes == 3].mean() > 0.97
+    assert not any(u for m, _, u in rec_default.frames)
+
+    s_d, s_2, s_p = default.summary, w2.summary, pl.summary
+    psd = {k: np.array(s["centroid_noise_psd_urad2_per_hz"]) for k, s in (("d", s_d), ("2", s_2), ("p", s_p))}
+    up = {k: np.array(s["uplink_jitter_urad"]) for k, s in (("d", s_d), ("2", s_2), ("p", s_p))}
+    dn = {k: np.array(s["downlink_inertial_jitter_urad"]) for k, s in (("d", s_d), ("2", s_2), ("p", s_p))}
+    # Centroid-noise PSD (the paper's Figure 6b): the open-loop noise at the operating point predicts ratios
+    # of (0.100 / 0.151)^2 = 0.44 against W on 2 x 2 pixels and (0.100 / 0.162)^2 = 0.38 against the default
+    # (docs/processing.md); the margins leave room for the scintillation and motion the open loop lacks.
+    assert np.all(psd["p"] < 0.6 * psd["2"]), psd
+    assert np.all(psd["p"] < 0.5 * psd["d"]), psd
+    # Jitter: lower than both, by more than the ~4 % sampling error of a 1-sigma over ~50 s of a 3 Hz loop.
+    assert np.all(up["p"] < 0.9 * up["2"]) and np.all(up["p"] < 0.8 * up["d"]), up
+    assert np.all(dn["p"] < 0.8 * dn["d"]), dn
+    assert s_p["requirements"]["met"]
+    # The Earth no longer pulls the uplink spot (W: about -1.3 urad per axis with 4 x 4 pixels).
+    assert np.all(mean_uplink_error_urad(default.dataset) < -1.0)
+    assert np.all(np.abs(mean_uplink_error_urad(pl.dataset)) < 0.2)
