@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include <cmath>
+#include <cstring>
 #include <random>
 #include <vector>
 
@@ -448,4 +449,29 @@ TEST(ProcessingPhase, AcquisitionModesFeedTheTrackerButKeepW) {
   EXPECT_FALSE(r.uplink_valid_raw);
   EXPECT_TRUE(std::isnan(r.phase_measured));
   EXPECT_EQ(p.phase_tracker().frames_since_update(), 1);
+}
+
+TEST(ProcessingPhase, PhaseLockedProcessingIsBitForBitRepeatable) {
+  Processor a(phase_locked(2)), b(phase_locked(2));
+  Layout l;
+  a.layout(3, 70.0, 20.0, 90.0, 90.0, l);
+  Synthetic syn(99);
+  FrameResult ra, rb;
+  for (int n = 0; n < 80; ++n) {
+    Frame f;
+    for (int i = 1; i < 3; ++i)
+      for (int j = 1; j < 3; ++j) {
+        // noisy beacon pixels at phase 3.4 (a different side of the diamond)
+        const PhaseDirection d = phase_direction(3.4);
+        const int o = 4 * i + j;
+        f.U[o] = 150.0 * d.u + 12.0 * syn.n(syn.rng);
+        f.V[o] = 150.0 * d.v + 12.0 * syn.n(syn.rng);
+        f.S[o] += 150.0;
+      }
+    a.process(l, f.U.data(), f.V.data(), f.S.data(), ra);
+    b.process(l, f.U.data(), f.V.data(), f.S.data(), rb);
+    EXPECT_EQ(std::memcmp(&ra, &rb, sizeof(FrameResult)), 0) << n;
+  }
+  EXPECT_TRUE(ra.uplink_phase_locked);
+  EXPECT_NEAR(ra.phase, 3.4, 0.05);
 }
