@@ -360,7 +360,7 @@ class CoSimulation:
     # -- pieces a benchmark or test may replace ----------------------------------------------------
     def make_processing(self, scenario) -> "ProcessingAdapter":
         """The detector processing object handed to the flight software."""
-        return ProcessingAdapter(scenario.processing)
+        return ProcessingAdapter(scenario.processing, scenario.rates.h_s * scenario.rates.steps_per_frame)
 
     def make_flight_software(self, scenario, processing):
         """The flight software (pysim.control.FlightSoftware) for ``scenario``."""
@@ -569,13 +569,15 @@ _ENUMS = {
                                       "exact-poisson": "ExactPoisson"}),
     "mode2_weighting": ("Mode2Weighting", {"z": "Z", "equal": "Equal"}),
     "background_mode": ("BackgroundMode", {"global": "Global", "local": "Local"}),
+    "centroid_statistic": ("CentroidStatistic", {"detection": "Detection", "phase-locked": "PhaseLocked"}),
 }
 
 
-def processing_config(cfg):
+def processing_config(cfg, frame_time: float | None = None):
     """``pysim._core.processing.Config`` from the scenario's [processing] table.
 
     ``and_samples`` is 1: the 3-sample AND of section 3.1 is applied by the mode commander.
+    ``frame_time`` [s] (the scenario's h x steps_per_frame) sets the phase tracker's loop bandwidth.
     """
     from . import _core
 
@@ -587,6 +589,8 @@ def processing_config(cfg):
             value = getattr(getattr(P, enum), names[value])
         setattr(c, name, value)
     c.and_samples = 1
+    if frame_time is not None:
+        c.frame_time = frame_time
     problem = c.check()
     if problem:
         raise ValueError(f"[processing]: {problem}")
@@ -601,12 +605,14 @@ class ProcessingAdapter:
     ----------
     cfg : pysim.scenario.ProcessingConfig
         The scenario's [processing] table.
+    frame_time : float, optional
+        [s] time between frames, for the phase tracker (default: the processing's 10 ms).
     """
 
-    def __init__(self, cfg):
+    def __init__(self, cfg, frame_time: float | None = None):
         from . import _core
 
-        self.processor = _core.processing.Processor(processing_config(cfg))
+        self.processor = _core.processing.Processor(processing_config(cfg, frame_time))
         from .control import ProcessingResult
 
         self._result = ProcessingResult

@@ -198,6 +198,20 @@ class ProcessingConfig:
                                                "centroid (paper: plain S)")
     downlink_detect_sigma: float = param(5.0, "downlink valid when its window's excess S exceeds this many "
                                          "Poisson sigmas of the background", lo=0.0, hi=1e3)
+    centroid_statistic: str = param("detection", "mode 3 uplink centroid statistic: the detection statistic "
+                                    "W, or the linear statistic on the tracked beacon phase once locked (sec. 5 "
+                                    "future work; use with track_window = 2, docs/processing.md)",
+                                    choices=("detection", "phase-locked"))
+    phase_loop_order: int = param(2, "order of the beacon-phase tracking loop (2 also follows a clock-rate "
+                                  "offset)", choices=(1, 2))
+    phase_loop_bandwidth: float = param(1.0, "one-sided noise bandwidth of the phase tracker", "Hz", lo=0.0,
+                                        lo_open=True, hi=5.0)
+    phase_lock_max_error: float = param(0.1, "lock when the predicted phase-error std is below this", "slots",
+                                        lo=0.0, lo_open=True, hi=1.0)
+    phase_hold_frames: int = param(100, "frames without a flagged window before the phase tracker restarts",
+                                   "frames", lo=1, hi=1000000)
+    phase_min_snr: float = param(1.0, "a locked frame keeps W unless its window's sum of the linear statistic "
+                                 "exceeds this many sigmas", lo=0.0, hi=1e6)
 
 
 @dataclass
