@@ -284,85 +284,41 @@ fmi2Status fmi2SetString(fmi2Component c, const fmi2ValueReference vr[], size_t 
 // ---- FMU state ----------------------------------------------------------------------------------------
 fmi2Status fmi2GetFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
   return guarded(c, "fmi2GetFMUstate", [&](Component* comp) {
-    if (FMUstate == nullptr) {
-      comp->instance.log(Status::Error, "fmi2GetFMUstate: FMUstate is NULL");
-      return fmi2Error;
-    }
-    if (!comp->instance.allowed("fmi2GetFMUstate", {State::Instantiated, State::Initialization, State::Step,
-                                                    State::Terminated}))
-      return fmi2Error;
-    auto snap = comp->instance.snapshot();
-    if (*FMUstate != nullptr) {  // the standard lets the importer reuse a state it got before
-      *static_cast<Snapshot*>(*FMUstate) = std::move(*snap);
-    } else {
-      *FMUstate = snap.release();
-    }
-    return fmi2OK;
+    return to_fmi2(comp->instance.get_fmu_state("fmi2GetFMUstate", FMUstate));
   });
 }
 
 fmi2Status fmi2SetFMUstate(fmi2Component c, fmi2FMUstate FMUstate) {
   return guarded(c, "fmi2SetFMUstate", [&](Component* comp) {
-    if (FMUstate == nullptr) {
-      comp->instance.log(Status::Error, "fmi2SetFMUstate: FMUstate is NULL");
-      return fmi2Error;
-    }
-    return to_fmi2(comp->instance.restore(*static_cast<const Snapshot*>(FMUstate)));
+    return to_fmi2(comp->instance.set_fmu_state("fmi2SetFMUstate", FMUstate));
   });
 }
 
 fmi2Status fmi2FreeFMUstate(fmi2Component c, fmi2FMUstate* FMUstate) {
   return guarded(c, "fmi2FreeFMUstate", [&](Component*) {
-    if (FMUstate != nullptr) {
-      delete static_cast<Snapshot*>(*FMUstate);
-      *FMUstate = nullptr;
-    }
+    Instance::free_fmu_state(FMUstate);
     return fmi2OK;
   });
 }
 
 fmi2Status fmi2SerializedFMUstateSize(fmi2Component c, fmi2FMUstate FMUstate, size_t* size) {
   return guarded(c, "fmi2SerializedFMUstateSize", [&](Component* comp) {
-    if (FMUstate == nullptr || size == nullptr) {
-      comp->instance.log(Status::Error, "fmi2SerializedFMUstateSize: FMUstate or size is NULL");
-      return fmi2Error;
-    }
-    std::vector<uint8_t> bytes;
-    Instance::serialize(*static_cast<const Snapshot*>(FMUstate), bytes, comp->instance.spec().instantiation_token);
-    *size = bytes.size();
-    return fmi2OK;
+    return to_fmi2(comp->instance.serialized_size("fmi2SerializedFMUstateSize", FMUstate, size));
   });
 }
 
 fmi2Status fmi2SerializeFMUstate(fmi2Component c, fmi2FMUstate FMUstate, fmi2Byte serializedState[], size_t size) {
   return guarded(c, "fmi2SerializeFMUstate", [&](Component* comp) {
-    if (FMUstate == nullptr || serializedState == nullptr) {
-      comp->instance.log(Status::Error, "fmi2SerializeFMUstate: FMUstate or serializedState is NULL");
-      return fmi2Error;
-    }
-    std::vector<uint8_t> bytes;
-    Instance::serialize(*static_cast<const Snapshot*>(FMUstate), bytes, comp->instance.spec().instantiation_token);
-    if (size != bytes.size()) {
-      comp->instance.log(Status::Error, "fmi2SerializeFMUstate: Expected size = %zu but was %zu", bytes.size(), size);
-      return fmi2Error;
-    }
-    std::memcpy(serializedState, bytes.data(), size);
-    return fmi2OK;
+    return to_fmi2(comp->instance.serialize_fmu_state("fmi2SerializeFMUstate", FMUstate,
+                                                   reinterpret_cast<uint8_t*>(serializedState), size));
   });
 }
 
 fmi2Status fmi2DeSerializeFMUstate(fmi2Component c, const fmi2Byte serializedState[], size_t size,
                                    fmi2FMUstate* FMUstate) {
   return guarded(c, "fmi2DeSerializeFMUstate", [&](Component* comp) {
-    if (FMUstate == nullptr) {
-      comp->instance.log(Status::Error, "fmi2DeSerializeFMUstate: FMUstate is NULL");
-      return fmi2Error;
-    }
-    auto snap = comp->instance.deserialize(reinterpret_cast<const uint8_t*>(serializedState), size);
-    if (!snap) return fmi2Error;
-    if (*FMUstate != nullptr) delete static_cast<Snapshot*>(*FMUstate);
-    *FMUstate = snap.release();
-    return fmi2OK;
+    return to_fmi2(comp->instance.deserialize_fmu_state(
+        "fmi2DeSerializeFMUstate", reinterpret_cast<const uint8_t*>(serializedState), size, FMUstate));
   });
 }
 

@@ -294,86 +294,41 @@ fmi3Status fmi3SetString(fmi3Instance instance, const fmi3ValueReference valueRe
 
 fmi3Status fmi3GetFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
   return guarded(instance, "fmi3GetFMUState", [&](Component* comp) {
-    if (FMUState == nullptr) {
-      comp->instance.log(Status::Error, "fmi3GetFMUState: FMUState is NULL");
-      return fmi3Error;
-    }
-    if (!comp->instance.allowed("fmi3GetFMUState", {State::Instantiated, State::Initialization, State::Step,
-                                                    State::Terminated}))
-      return fmi3Error;
-    auto snap = comp->instance.snapshot();
-    if (*FMUState != nullptr)
-      *static_cast<Snapshot*>(*FMUState) = std::move(*snap);
-    else
-      *FMUState = snap.release();
-    return fmi3OK;
+    return to_fmi3(comp->instance.get_fmu_state("fmi3GetFMUState", FMUState));
   });
 }
 
 fmi3Status fmi3SetFMUState(fmi3Instance instance, fmi3FMUState FMUState) {
   return guarded(instance, "fmi3SetFMUState", [&](Component* comp) {
-    if (FMUState == nullptr) {
-      comp->instance.log(Status::Error, "fmi3SetFMUState: FMUState is NULL");
-      return fmi3Error;
-    }
-    return to_fmi3(comp->instance.restore(*static_cast<const Snapshot*>(FMUState)));
+    return to_fmi3(comp->instance.set_fmu_state("fmi3SetFMUState", FMUState));
   });
 }
 
 fmi3Status fmi3FreeFMUState(fmi3Instance instance, fmi3FMUState* FMUState) {
   return guarded(instance, "fmi3FreeFMUState", [&](Component*) {
-    if (FMUState != nullptr) {
-      delete static_cast<Snapshot*>(*FMUState);
-      *FMUState = nullptr;
-    }
+    Instance::free_fmu_state(FMUState);
     return fmi3OK;
   });
 }
 
 fmi3Status fmi3SerializedFMUStateSize(fmi3Instance instance, fmi3FMUState FMUState, size_t* size) {
   return guarded(instance, "fmi3SerializedFMUStateSize", [&](Component* comp) {
-    if (FMUState == nullptr || size == nullptr) {
-      comp->instance.log(Status::Error, "fmi3SerializedFMUStateSize: FMUState or size is NULL");
-      return fmi3Error;
-    }
-    std::vector<uint8_t> bytes;
-    Instance::serialize(*static_cast<const Snapshot*>(FMUState), bytes, comp->instance.spec().instantiation_token);
-    *size = bytes.size();
-    return fmi3OK;
+    return to_fmi3(comp->instance.serialized_size("fmi3SerializedFMUStateSize", FMUState, size));
   });
 }
 
-fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[],
-                                 size_t size) {
+fmi3Status fmi3SerializeFMUState(fmi3Instance instance, fmi3FMUState FMUState, fmi3Byte serializedState[], size_t size) {
   return guarded(instance, "fmi3SerializeFMUState", [&](Component* comp) {
-    if (FMUState == nullptr || serializedState == nullptr) {
-      comp->instance.log(Status::Error, "fmi3SerializeFMUState: FMUState or serializedState is NULL");
-      return fmi3Error;
-    }
-    std::vector<uint8_t> bytes;
-    Instance::serialize(*static_cast<const Snapshot*>(FMUState), bytes, comp->instance.spec().instantiation_token);
-    if (size != bytes.size()) {
-      comp->instance.log(Status::Error, "fmi3SerializeFMUState: Expected size = %zu but was %zu", bytes.size(),
-                         size);
-      return fmi3Error;
-    }
-    std::memcpy(serializedState, bytes.data(), size);
-    return fmi3OK;
+    return to_fmi3(comp->instance.serialize_fmu_state("fmi3SerializeFMUState", FMUState,
+                                                   reinterpret_cast<uint8_t*>(serializedState), size));
   });
 }
 
 fmi3Status fmi3DeserializeFMUState(fmi3Instance instance, const fmi3Byte serializedState[], size_t size,
                                    fmi3FMUState* FMUState) {
   return guarded(instance, "fmi3DeserializeFMUState", [&](Component* comp) {
-    if (FMUState == nullptr) {
-      comp->instance.log(Status::Error, "fmi3DeserializeFMUState: FMUState is NULL");
-      return fmi3Error;
-    }
-    auto snap = comp->instance.deserialize(serializedState, size);
-    if (!snap) return fmi3Error;
-    if (*FMUState != nullptr) delete static_cast<Snapshot*>(*FMUState);
-    *FMUState = snap.release();
-    return fmi3OK;
+    return to_fmi3(comp->instance.deserialize_fmu_state(
+        "fmi3DeserializeFMUState", reinterpret_cast<const uint8_t*>(serializedState), size, FMUState));
   });
 }
 

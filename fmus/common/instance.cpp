@@ -287,6 +287,73 @@ std::unique_ptr<Snapshot> Instance::deserialize(const uint8_t* data, size_t size
   return s;
 }
 
+Status Instance::get_fmu_state(const char* function, void** state) const {
+  if (state == nullptr) {
+    log(Status::Error, "%s: FMUState is NULL", function);
+    return Status::Error;
+  }
+  if (!allowed(function, {State::Instantiated, State::Initialization, State::Step, State::Terminated}))
+    return Status::Error;
+  auto snap = snapshot();
+  if (*state != nullptr)  // the standards let the importer reuse a state it got before
+    *static_cast<Snapshot*>(*state) = std::move(*snap);
+  else
+    *state = snap.release();
+  return Status::OK;
+}
+
+Status Instance::set_fmu_state(const char* function, const void* state) {
+  if (state == nullptr) {
+    log(Status::Error, "%s: FMUState is NULL", function);
+    return Status::Error;
+  }
+  return restore(*static_cast<const Snapshot*>(state));
+}
+
+void Instance::free_fmu_state(void** state) {
+  if (state == nullptr) return;
+  delete static_cast<Snapshot*>(*state);
+  *state = nullptr;
+}
+
+Status Instance::serialized_size(const char* function, const void* state, size_t* size) const {
+  if (state == nullptr || size == nullptr) {
+    log(Status::Error, "%s: FMUState or size is NULL", function);
+    return Status::Error;
+  }
+  std::vector<uint8_t> bytes;
+  serialize(*static_cast<const Snapshot*>(state), bytes, spec_.instantiation_token);
+  *size = bytes.size();
+  return Status::OK;
+}
+
+Status Instance::serialize_fmu_state(const char* function, const void* state, uint8_t* out, size_t size) const {
+  if (state == nullptr || out == nullptr) {
+    log(Status::Error, "%s: FMUState or serializedState is NULL", function);
+    return Status::Error;
+  }
+  std::vector<uint8_t> bytes;
+  serialize(*static_cast<const Snapshot*>(state), bytes, spec_.instantiation_token);
+  if (size != bytes.size()) {
+    log(Status::Error, "%s: Expected size = %zu but was %zu", function, bytes.size(), size);
+    return Status::Error;
+  }
+  std::memcpy(out, bytes.data(), size);
+  return Status::OK;
+}
+
+Status Instance::deserialize_fmu_state(const char* function, const uint8_t* data, size_t size, void** state) const {
+  if (state == nullptr) {
+    log(Status::Error, "%s: FMUState is NULL", function);
+    return Status::Error;
+  }
+  auto snap = deserialize(data, size);
+  if (!snap) return Status::Error;
+  free_fmu_state(state);
+  *state = snap.release();
+  return Status::OK;
+}
+
 std::string path_from_file_uri(const char* uri) {
   if (uri == nullptr) return "";
   std::string s(uri);

@@ -76,6 +76,15 @@ class Instance final : public Context {
   //! Parses bytes written by serialize; logs and returns nullptr if they are not a state of this model.
   std::unique_ptr<Snapshot> deserialize(const uint8_t* data, size_t size) const;
 
+  // The FMU-state entry points of both standards over opaque Snapshot pointers (fmi2FMUstate and
+  // fmi3FMUState are both void*); `function` names the caller in the log.
+  Status get_fmu_state(const char* function, void** state) const;  //!< reuses *state if not NULL
+  Status set_fmu_state(const char* function, const void* state);
+  static void free_fmu_state(void** state);
+  Status serialized_size(const char* function, const void* state, size_t* size) const;
+  Status serialize_fmu_state(const char* function, const void* state, uint8_t* out, size_t size) const;
+  Status deserialize_fmu_state(const char* function, const uint8_t* data, size_t size, void** state) const;
+
   //! Moves to Error after a failure of the model or of an argument, and returns Status::Error.
   Status fail();
 
