@@ -1,56 +1,15 @@
-// The dynamics hot path does not allocate. Pinocchio proves this with EIGEN_RUNTIME_NO_MALLOC, but that check is
-// an eigen_assert, compiled out in the Release builds the library ships in; instead this test counts calls to
-// malloc (glibc lets a program replace malloc/calloc/realloc/free; these forward to glibc's allocator), which also
-// sees allocations by SUNDIALS and the C++ library, not only Eigen's.
+// The dynamics hot path does not allocate (the method: malloc_counter.hpp).
 #include <gtest/gtest.h>
-
-#include <atomic>
-#include <cstdlib>
 
 #include "pysim/multibody/algorithms.hpp"
 #include "pysim/multibody/description.hpp"
 #include "pysim/multibody/integrator.hpp"
 
-extern "C" {
-void* __libc_malloc(size_t n);
-void* __libc_calloc(size_t n, size_t m);
-void* __libc_realloc(void* p, size_t n);
-void __libc_free(void* p);
-}
-
-namespace {
-std::atomic<bool> g_counting{false};  // test-only instrumentation, not library state
-std::atomic<long> g_allocations{0};
-}  // namespace
-
-extern "C" {
-void* malloc(size_t n) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_malloc(n);
-}
-void* calloc(size_t n, size_t m) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_calloc(n, m);
-}
-void* realloc(void* p, size_t n) noexcept {
-  if (g_counting.load(std::memory_order_relaxed)) g_allocations.fetch_add(1, std::memory_order_relaxed);
-  return __libc_realloc(p, n);
-}
-void free(void* p) noexcept { __libc_free(p); }
-}
+#include "malloc_counter.hpp"
 
 namespace {
 
 using namespace pysim::multibody;
-
-struct Counting {
-  Counting() {
-    g_allocations = 0;
-    g_counting = true;
-  }
-  ~Counting() { g_counting = false; }
-  long count() const { return g_allocations.load(); }
-};
 
 const char* kTree = R"(body = base  inb = ground  joint = free
   prescribed = 1
