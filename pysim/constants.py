@@ -1,0 +1,20 @@
+"""The interface numbers every part of pysim shares (docs/fmus.md, docs/architecture.md).
+
+Focal plane: a 128 x 128 array, x the column and y the row, pixel (row i, column j) covering
+[j, j+1) x [i, i+1); 64 readable subwindows of 4 x 4 pixels; optical sensitivity K_OS = 1/8e-6 px/rad
+(paper eq. 8), so one pixel is 8 urad. With every attitude at identity the uplink spot is at (64, 64)
+(eq. 7) and the downlink spot 26 px further on each axis (eq. 18, the fold mirror).
+"""
+from __future__ import annotations
+
+import math
+
+ARRAY_PX = 128  #: [px] pixels per side of the focal-plane array
+WINDOW_PX = 4  #: [px] side of a readable subwindow
+N_WINDOWS = 64  #: readable subwindows per frame
+READ_PIXELS = N_WINDOWS * WINDOW_PX * WINDOW_PX  #: 1024 counters of each kind (U, V, S) per frame
+K_OS = 125000.0  #: [px/rad] optical sensitivity K_OS = 1/8e-6 (paper eq. 8)
+URAD_PER_PX = 1e6 / K_OS  #: [urad/px] one pixel is 8 urad
+BORESIGHT_PX = (64.0, 64.0)  #: [px] uplink spot with every attitude at identity (eq. 7)
+FOLD_OFFSET_PX = (26.0, 26.0)  #: [px] downlink minus uplink spot at identity (eq. 18)
+TWO_PI = 2.0 * math.pi
