@@ -2,15 +2,18 @@
 
 Usage::
 
-    PYSIM_BUILD_DIR=<build> PYTHONPATH=. python benchmarks/bench_closed_loop.py [SCENARIO] [--duration S]
+    .venv/bin/python benchmarks/bench_closed_loop.py [SCENARIO] [--duration S] [--repeat N]
 
-Two runs of the same scenario and seed: a plain one (the real-time factor users get) and an
-instrumented one whose wall time is split into
+Three runs of the same scenario and seed, in one process: the FMU-only loop (the same FMU calls the
+closed loop makes, with the plant's commands at zero and no flight software, processing or recording:
+the baseline), a plain closed-loop run (the real-time factor users get; its cost is reported as a ratio
+to the baseline, which these machines' day-to-day speed changes cancel from) and an instrumented run
+whose wall time is split into
 
 - FMU calls: every fmi2SetReal/GetReal/SetInteger/GetInteger/DoStep of both FMUs,
 - processing: the flight software's calls into the detector processing (C++ via pybind11),
 - flight software (Python): FlightSoftware.step minus its processing calls,
-- master (Python): the rest of the stepping loop (buffers, recording, bookkeeping).
+- master (Python): the rest of the stepping loop (algorithm, observers, recording).
 
 The instrumented run pays for its timers (two perf_counter calls per wrapped call); its split is
 reported as fractions of its own wall time. Pin the process to one core for a one-core figure
@@ -21,7 +24,9 @@ from __future__ import annotations
 import argparse
 import time
 
-from pysim import master, scenario as S
+import numpy as np
+
+from pysim import cosim, scenario as S
 
 
 class _Clock:
@@ -57,25 +62,59 @@ class _TimedProcessing:
         return _timed(attr, self._clock, "processing") if callable(attr) else attr
 
 
-class InstrumentedCoSimulation(master.CoSimulation):
+class InstrumentedCoSimulation(cosim.CoSimulation):
     """CoSimulation whose FMU calls, processing calls and flight-software steps are timed."""
 
     def __init__(self, *a, **k):
         super().__init__(*a, **k)
         self.clock = _Clock()
-        for group in (self._p_in, self._p_out, self._d_in, self._d_win, self._d_frame, self._d_counts):
+        for group in self.algorithm.groups:
             group.set = _timed(group.set, self.clock, "fmu")
             group.get = _timed(group.get, self.clock, "fmu")
         for slave in (self.plant, self.detector):
             slave.do_step = _timed(slave.do_step, self.clock, "fmu")
 
-    def make_processing(self, scenario):
-        return _TimedProcessing(super().make_processing(scenario), self.clock)
+    def make_processing(self, inputs):
+        return _TimedProcessing(super().make_processing(inputs), self.clock)
 
-    def make_flight_software(self, scenario, processing):
-        fsw = super().make_flight_software(scenario, processing)
+    def make_flight_software(self, inputs, processing):
+        fsw = super().make_flight_software(inputs, processing)
         fsw.step = _timed(fsw.step, self.clock, "fsw")
         return fsw
+
+
+def fmu_only_seconds(sim: cosim.CoSimulation, inputs: cosim.RunInputs) -> float:
+    """Wall time of the FMU calls alone: the algorithm's FMI buffers, both FMUs stepped over the run with
+    the environment's inputs, zero commands and a fixed window layout (the closed loop's baseline)."""
+    algo = sim.algorithm
+    p_in, p_out, d_in, d_win, d_frame, d_counts = algo.groups
+    algo.setup(inputs, _NullFlightSoftware())
+    algo.initialize()
+    d_win.values[:] = np.tile(np.arange(8, dtype=np.int32) * 16 + 6, 16)
+    d_win.set()
+    pin, din, env, flux = p_in.values, d_in.values, inputs.env_in, inputs.uplink_flux
+    spf, h, n = inputs.steps_per_frame, inputs.h, inputs.n_steps
+    t0 = time.perf_counter()
+    for k in range(n):
+        tk = inputs.t0 + k * h
+        pin[0:10] = env[k]
+        p_in.set()
+        sim.plant.do_step(tk, h)
+        p_out.get()
+        din[2] = flux[k + 1]
+        d_in.set()
+        if k % spf == 0:
+            d_win.set()
+        sim.detector.do_step(tk, h)
+        if (k + 1) % spf == 0:
+            d_frame.get()
+            d_counts.get()
+    return time.perf_counter() - t0
+
+
+class _NullFlightSoftware:
+    def reset(self):
+        pass
 
 
 def main() -> None:
@@ -89,16 +128,24 @@ def main() -> None:
     if args.duration is not None:
         sc = S.with_overrides(sc, duration=args.duration)
 
-    with master.CoSimulation() as sim:
-        plain = min((sim.run(sc).summary for _ in range(args.repeat)), key=lambda s: s["wall_time_s"])
+    inputs = cosim.prepare(sc)
+    with cosim.CoSimulation() as sim:
+        base, plain = [], []
+        for _ in range(args.repeat):  # interleaved, so that a change of machine speed hits both
+            base.append(fmu_only_seconds(sim, inputs))
+            plain.append(sim.run(inputs).summary)
+    base_s = min(base)
+    plain = min(plain, key=lambda s: s["wall_time_s"])
     print(f"{sc.name}: {plain['duration_s']:.1f} s simulated, {sc.n_steps} steps of {sc.rates.h_s * 1e3:g} ms")
+    print(f"FMU-only loop:    wall {base_s:.2f} s, {1e6 * base_s / sc.n_steps:.1f} us per step (baseline)")
     print(f"plain run:        wall {plain['wall_time_s']:.2f} s, real-time factor {plain['real_time_factor']:.1f}x, "
           f"{1e6 * plain['wall_time_s'] / sc.n_steps:.1f} us per step")
+    print(f"closed loop / FMU-only loop: {plain['wall_time_s'] / base_s:.3f}")
 
     best = None
     for _ in range(args.repeat):
         with InstrumentedCoSimulation() as sim:
-            res = sim.run(sc)
+            res = sim.run(inputs)
         if best is None or res.summary["wall_time_s"] < best[0].summary["wall_time_s"]:
             best = (res, sim.clock)
     res, c = best

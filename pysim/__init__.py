@@ -43,7 +43,7 @@ def fmu_path(name: str, fmi_version: int = 2) -> Path:
 def __getattr__(attr: str):
     # The heavier parts load on first use, so `import pysim` stays cheap.
     if attr in ("run", "load_scenario"):
-        from . import scenario
+        from . import api
 
-        return getattr(scenario, attr)
+        return getattr(api, attr)
     raise AttributeError(f"module 'pysim' has no attribute {attr!r}")

@@ -1,4 +1,4 @@
-"""The ``pysim`` command line (ICD.md): ``run``, ``scenarios``, ``validate``.
+"""The ``pysim`` command line (docs/master.md): ``run``, ``scenarios``, ``validate``; it calls :mod:`pysim.api` only.
 
 Exit codes: 0 the run completed (whether or not the requirements were met), 1 the simulation failed,
 2 bad input (the message names the file, the key and what was expected).
@@ -85,7 +85,7 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 
 def _scenarios() -> int:
-    from .scenario import ScenarioError, builtin_names, load_scenario
+    from .api import ScenarioError, builtin_names, load_scenario
 
     status = EXIT_OK
     for name in builtin_names():
@@ -99,33 +99,27 @@ def _scenarios() -> int:
 
 
 def _run(args: argparse.Namespace) -> int:
-    from .scenario import ScenarioError, load_scenario, with_overrides
+    from . import api
 
     # Everything is checked before anything is created.
     try:
-        sc = load_scenario(args.scenario)
-        if args.seed is not None or args.duration is not None:
-            if args.duration is not None and not math.isfinite(args.duration):
-                raise ScenarioError(f"--duration = {args.duration!r}: expected a finite number of seconds > 0")
-            sc = with_overrides(sc, seed=args.seed, duration=args.duration)
-    except ScenarioError as e:
+        if args.duration is not None and not math.isfinite(args.duration):
+            raise api.ScenarioError(f"--duration = {args.duration!r}: expected a finite number of seconds > 0")
+        sc = api.prepare_scenario(args.scenario, seed=args.seed, duration=args.duration)
+    except api.ScenarioError as e:
         _error(str(e))
         return EXIT_BAD_INPUT
     out = Path(args.out) if args.out else Path("out") / sc.name
     if out.exists() and not out.is_dir():
         _error(f"--out {out}: exists and is not a folder")
         return EXIT_BAD_INPUT
-
-    from .master import CoSimulation, SimulationError
-
     bar = ProgressBar(sys.stdout, sc.rates.h_s)
     try:
-        with CoSimulation() as sim:
-            result = sim.run(sc, progress=bar)
-    except ScenarioError as e:  # found while reading a user's data file, before anything was written
+        result = api.run(sc, progress=bar)
+    except api.ScenarioError as e:  # found while reading a user's data file, before anything was written
         _error(str(e))
         return EXIT_BAD_INPUT
-    except SimulationError as e:
+    except api.SimulationError as e:
         if bar.active:
             sys.stdout.write("\n")
         _error(str(e))
@@ -137,12 +131,10 @@ def _run(args: argparse.Namespace) -> int:
         _error(str(e))
         return EXIT_FAILED
     written = result.save(out, figures=not args.no_figures)
-    from .results import requirements_table
-
     s = result.summary
     print(f"scenario {s['scenario']}, seed {s['seed']}: {s['duration_s']:.2f} s simulated in "
           f"{s['wall_time_s']:.1f} s ({s['real_time_factor']:.1f}x real time)")
-    print(requirements_table(s))
+    print(api.requirements_table(s))
     print(f"written: {', '.join(str(p) for p in written)}")
     return EXIT_OK
 
@@ -168,8 +160,7 @@ def _validate(duration: float) -> int:
             ok &= not problems
     if not ok:
         return EXIT_FAILED
-    from .master import SimulationError
-    from .scenario import ScenarioError, run
+    from .api import ScenarioError, SimulationError, run
 
     try:
         res = run("paper", duration=duration)

@@ -93,7 +93,7 @@ def expectation(tp: Any, meta: dict) -> str:
     if tp is int:
         return "an integer" + range_text(meta)
     if tp is float:
-        return "a finite number" + range_text(meta)
+        return "a number" + range_text(meta)
     if tp is str:
         return "a string"
     origin = typing.get_origin(tp)
@@ -125,7 +125,9 @@ def _convert(value: Any, tp: Any, meta: dict, where: str) -> Any:
     if tp is float:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             fail()
-        if not math.isfinite(value) or not _in_range(value, meta):
+        if not math.isfinite(value):
+            fail("a finite number" + range_text(meta))
+        if not _in_range(value, meta):
             fail()
         return float(value)
     if tp is str:

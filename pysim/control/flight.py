@@ -49,11 +49,12 @@ class Frame:
         The window layout the frame was read with.
     """
 
-    U: np.ndarray
-    V: np.ndarray
-    S: np.ndarray
-    x0: np.ndarray
-    y0: np.ndarray
+    U: np.ndarray = field(default_factory=lambda: np.zeros(1024))
+    V: np.ndarray = field(default_factory=lambda: np.zeros(1024))
+    S: np.ndarray = field(default_factory=lambda: np.zeros(1024))
+    x0: np.ndarray = field(default_factory=lambda: np.zeros(64, np.int32))
+    y0: np.ndarray = field(default_factory=lambda: np.zeros(64, np.int32))
+    mode: int = 1
 
 
 @dataclass
@@ -93,6 +94,7 @@ class Commands:
     fsm_tau: np.ndarray = field(default_factory=lambda: np.zeros(2))
     window_x0: np.ndarray = field(default_factory=lambda: np.zeros(64, dtype=np.int32))
     window_y0: np.ndarray = field(default_factory=lambda: np.zeros(64, dtype=np.int32))
+    window_mode: int = 1
     downlink_on: bool = False
     mode: int = 1
     uplink_valid: bool = False
@@ -134,7 +136,7 @@ class FlightSoftware:
     """
 
     def __init__(self, config: ControlConfig, K_pose: np.ndarray, K_vcf: np.ndarray, h: float,
-                 steps_per_frame: int, processing):
+                 steps_per_frame: int, processing, disturbance_psd=None):
         validate(config, h=h, steps_per_frame=steps_per_frame)
         self.config = config
         self.K_pose = _matrix6("K_pose", K_pose)
@@ -264,6 +266,7 @@ class FlightSoftware:
         self.commands.window_x0[:] = x0
         self.commands.window_y0[:] = y0
         self._layout_mode = int(mode)  # the mode the next frame will be read in
+        self.commands.window_mode = int(mode)
 
     # ------------------------------------------------------------------------------------ step
     def step(self, k: int, lvdt_s: np.ndarray, gimbal_angle: np.ndarray, gimbal_rate: np.ndarray,

@@ -31,6 +31,7 @@ import numpy as np
 from scipy import signal
 
 from . import _rotation
+from .attitude import attitude_dataset
 from ._common import DataFileError, check_finite, check_time, read_table
 
 __all__ = ["read_attitude_file", "smoothing_filter"]
@@ -117,7 +118,6 @@ def read_attitude_file(path: str | os.PathLike, *, duration_s: float | None = No
     DataFileError
         The message names the file, the line (CSV) or record (netCDF) and the problem.
     """
-    from .disturbance import attitude_dataset
 
     path = Path(path)
     columns, unit, lines = read_table(path)

@@ -35,6 +35,8 @@ from scipy.integrate import trapezoid  # numpy.trapezoid needs numpy 2; pyprojec
 
 from . import _rotation, _spectral
 from ._common import check_duration, resolve_case, sample_count
+from .attitude import attitude_dataset
+from .attitude_file import read_attitude_file
 
 __all__ = [
     "CASES",
@@ -314,35 +316,6 @@ def _check_scale(scale: object) -> float:
     return float(scale)
 
 
-def attitude_dataset(t: np.ndarray, theta: np.ndarray, dtheta: np.ndarray, ddtheta: np.ndarray,
-                     q_ref: np.ndarray | None = None, **attrs):
-    """Build the ICD dataset from a rotation vector relative to ``q_ref`` and its derivatives.
-
-    ``q_IF2BB = q(theta) (x) q_ref``; with ``q_ref`` fixed, the body rate of BB
-    relative to IF is ``J_r(theta) dtheta`` (see ``_rotation``).
-    """
-    import xarray as xr
-
-    q = _rotation.quat_from_rotvec(theta)
-    if q_ref is not None:
-        q = _rotation.quat_multiply(q, np.broadcast_to(q_ref, q.shape))
-    w, dw = _rotation.rates_from_rotvec(theta, dtheta, ddtheta)
-    ds = xr.Dataset(
-        {
-            "q": (("time", "quat"), q, {"long_name": "attitude q_IF2BB, passive, scalar last", "units": "1"}),
-            "w": (("time", "axis"), w, {"long_name": "angular velocity of BB relative to IF, in BB",
-                                        "units": "rad/s"}),
-            "dw": (("time", "axis"), dw, {"long_name": "angular acceleration of BB relative to IF, in BB",
-                                          "units": "rad/s2"}),
-            "angle": (("time", "axis"), theta, {"long_name": "rotation vector of BB from the reference attitude "
-                                                             "(small-angle components)", "units": "rad"}),
-        },
-        coords={"time": ("time", t, {"units": "s"}), "quat": ["x", "y", "z", "w"], "axis": ["x", "y", "z"]},
-        attrs=attrs,
-    )
-    return ds
-
-
 def disturbance(case: str | os.PathLike, duration_s: float, seed=None, *, scale: float = 1.0,
                 events: bool | None = None, sample_rate_hz: float | None = None,
                 smoothing_hz: float | None = None):
@@ -385,8 +358,6 @@ def disturbance(case: str | os.PathLike, duration_s: float, seed=None, *, scale:
     duration = check_duration(duration_s)
     scale = _check_scale(scale)
     if not isinstance(resolved, str):
-        from .attitude_file import read_attitude_file
-
         return read_attitude_file(resolved, duration_s=duration, smoothing_hz=smoothing_hz, scale=scale)
     spec = _case(resolved)
     fs = spec.sample_rate_hz if sample_rate_hz is None else float(sample_rate_hz)

@@ -497,10 +497,10 @@ def test_mmae_beats_the_fixed_filter_through_an_orbital_event():
     its bandwidth and the uplink jitter is lower on both axes (measured 0.33/0.35 against 0.42/0.52
     urad; the raw loop 0.55/0.54), as the paper's section 5 expects."""
     pytest.importorskip("pysim._core")
-    from pysim import environment, master
+    from pysim import cosim, environment
 
     # The record the master draws for this seed (the run's length plus its 2 s margin) has the event.
-    rec = environment.disturbance("mro-orbit", 62.0, master._seeds(46)["disturbance"])
+    rec = environment.disturbance("mro-orbit", 62.0, cosim.stream_seeds(46)["disturbance"])
     assert rec.attrs["event_kinds"].startswith("reaction-wheel desaturation")
     assert 40.0 < rec.attrs["event_times_s"][0] < 45.0
     runs = _paper_runs(("kalman", "mmae"), 60.0, scenario="mro-orbit", seed=46)

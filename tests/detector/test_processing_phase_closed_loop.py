@@ -2,7 +2,7 @@
 the default processing (W over 4 x 4 pixels), with 2 x 2 tracking pixels (W), and with the phase-locked
 linear centroid over 2 x 2 pixels. Numbers in docs/processing.md.
 
-The scenario's [processing] table has no key for the new Config fields yet (pysim/scenario.py maps only its
+The scenario's [processing] table has no key for the new Config fields yet (pysim/scenario maps only its
 own fields), so the runs replace the master's processing object (``CoSimulation.make_processing``, one of the
 pieces the master lets a test replace) with one built from the scenario's table plus the new fields.
 """
@@ -13,7 +13,8 @@ import pytest
 
 import pysim
 from pysim import _core
-from pysim.master import CoSimulation, ProcessingAdapter, processing_config
+from pysim.control.processing import DetectorProcessing, processing_config
+from pysim.cosim import CoSimulation, prepare
 
 proc = _core.processing
 URAD_PER_PX = 8.0
@@ -46,8 +47,9 @@ class ProcessingOverride(CoSimulation):
         self.fields = fields
         self.recorder: RecordingProcessor | None = None
 
-    def make_processing(self, scenario):
-        adapter = ProcessingAdapter(scenario.processing)
+    def make_processing(self, inputs):
+        scenario = inputs.scenario
+        adapter = DetectorProcessing(scenario.processing)
         c = processing_config(scenario.processing)
         c.frame_time = scenario.rates.h_s * scenario.rates.steps_per_frame
         for key, value in self.fields.items():
@@ -61,7 +63,7 @@ def run(track, **fields):
     sc = pysim.load_scenario("paper")
     sc.processing.track_window = track
     with ProcessingOverride(**fields) as sim:
-        result = sim.run(sc)
+        result = sim.run(prepare(sc))
     return result, sim.recorder
 
 

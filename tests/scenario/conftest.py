@@ -1,10 +1,23 @@
 """Fixtures for the master/scenario tests: synthetic runs that follow the master's timing conventions."""
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
-from pysim.results import Recorder
+from pysim.results import VARIABLES, timeseries_dataset
+
+
+def _columns(n: int) -> SimpleNamespace:
+    """One preallocated array per recorded variable (the shapes of timeseries.nc)."""
+    widths = {"time": None, "axis": 2, "angle": 2, "component": 3}
+    cols = {}
+    for name, (dims, _, _) in VARIABLES.items():
+        shape = (n,) if len(dims) == 1 else (n, widths[dims[1]])
+        dtype = np.int8 if name in ("mode", "uplink_valid", "downlink_on") else np.int32 if name == "frame" else float
+        cols[name] = np.zeros(shape, dtype)
+    return SimpleNamespace(**cols)
 
 
 def make_synthetic_run(*, seed=0, n_steps=40000, h=1e-3, spf=10, t_mode2=2.0, t_mode3=4.0,
@@ -18,7 +31,7 @@ def make_synthetic_run(*, seed=0, n_steps=40000, h=1e-3, spf=10, t_mode2=2.0, t_
     (independent white noise per frame), so the noise-driven jitter is known: sigma sqrt(g / (2 - g)).
     """
     rng = np.random.default_rng(seed)
-    rec = Recorder(n_steps)
+    rec = _columns(n_steps)
     t = np.arange(n_steps) * h
     mode = np.where(t < t_mode2, 1, np.where(t < t_mode3, 2, 3))
     rec.mode[:] = mode
@@ -55,15 +68,13 @@ def make_synthetic_run(*, seed=0, n_steps=40000, h=1e-3, spf=10, t_mode2=2.0, t_
                                 + rng.normal(0.0, inertial_sigma, (n_steps, 2)))
     rec.uplink_flux[:] = 1e5
     rec.basebody_angle[:] = 1e-4
-    rec.n = n_steps
-    rec.sampled[:] = True
     x0 = np.repeat(np.arange(8) * 16 + 6, 8)
     y0 = np.tile(np.arange(8) * 16 + 6, 8)
     attrs = {"scenario": "synthetic", "seed": seed, "h_s": h, "steps_per_frame": spf, "t0_s": 0.0,
              "settle_s": 1.0, "psd_nperseg": 256, "events": [[t_mode2 - 0.03, "detection"]],
              "windows_mode1_x0": x0.tolist(), "windows_mode1_y0": y0.tolist(),
              "windows_mode3_x0": [38, 64] + [-1] * 62, "windows_mode3_y0": [28, 54] + [-1] * 62}
-    return rec.to_dataset(0.0, h, attrs)
+    return timeseries_dataset(vars(rec), n_steps, 0.0, h, attrs)
 
 
 @pytest.fixture

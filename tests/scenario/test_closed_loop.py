@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 import pysim
-from pysim import cli, master, results as R, scenario as S
+from pysim import cli, cosim, results as R, scenario as S
 
 
 @pytest.fixture(scope="module")
@@ -70,10 +70,11 @@ def test_noise_share_agrees_with_sqrt_psd_times_bandwidth(paper):
     psd = paper.summary["centroid_noise_psd_urad2_per_hz"]
     # The loops' own noise-equivalent bandwidths, integral |T|^2 df of the designs (pysim.control).
     from pysim.control import FlightSoftware
+    from pysim.control.processing import DetectorProcessing
 
     sc = S.load_scenario("paper")
-    fsw = FlightSoftware(sc.control, *master.plant_matrices(sc), sc.rates.h_s, sc.rates.steps_per_frame,
-                         master.ProcessingAdapter(sc.processing))
+    fsw = FlightSoftware(sc.control, *cosim.plant_matrices(), sc.rates.h_s, sc.rates.steps_per_frame,
+                         DetectorProcessing(sc.processing))
     pitch, yaw = fsw.designs.uplink_loops()  # pitch moves the spot in y, yaw in x (section 2.2)
     design_bw = {0: yaw.noise_bandwidth_hz(), 1: pitch.noise_bandwidth_hz()}
     for a in range(2):
@@ -99,10 +100,10 @@ def test_reset_instances_repeat_a_fresh_run_bit_for_bit():
     # The Monte Carlo path resets the FMUs (fmi2Reset) instead of instantiating them again: a run after
     # a reset must equal the same run on fresh instances.
     sc = S.with_overrides(S.load_scenario("paper"), duration=2.0)
-    with master.CoSimulation() as sim:
-        first = sim.run(S.with_overrides(sc, seed=5))
-        sim.run(S.with_overrides(sc, seed=6))
-        again = sim.run(S.with_overrides(sc, seed=5))
+    with cosim.CoSimulation() as sim:
+        first = sim.run(cosim.prepare(S.with_overrides(sc, seed=5)))
+        sim.run(cosim.prepare(S.with_overrides(sc, seed=6)))
+        again = sim.run(cosim.prepare(S.with_overrides(sc, seed=5)))
     for name in first.dataset.data_vars:
         np.testing.assert_array_equal(first.dataset[name].values, again.dataset[name].values, err_msg=name)
 
@@ -130,9 +131,9 @@ def test_monte_carlo_every_seed_acquires():
     base["stop_at_mode3"] = True
     sc = S.scenario_from_dict(base, "paper-acquisition")
     times = []
-    with master.CoSimulation() as sim:
+    with cosim.CoSimulation() as sim:
         for seed in range(20):
-            res = sim.run(S.with_overrides(sc, seed=seed))
+            res = sim.run(cosim.prepare(S.with_overrides(sc, seed=seed)))
             assert res.summary["acquired"], f"seed {seed}: no acquisition within {sc.duration_s} s"
             times.append(res.summary["t_mode3_s"])
     assert max(times) < sc.duration_s
@@ -163,17 +164,17 @@ class _BadWindowFlightSoftware:
 
 
 def _inject_failure(monkeypatch, at_step=400):
-    original = master.CoSimulation.make_flight_software
+    original = cosim.CoSimulation.make_flight_software
 
     def make(self, sc, processing):
         return _BadWindowFlightSoftware(original(self, sc, processing), at_step)
 
-    monkeypatch.setattr(master.CoSimulation, "make_flight_software", make)
+    monkeypatch.setattr(cosim.CoSimulation, "make_flight_software", make)
 
 
 def test_fmu_failure_raises_with_the_fmu_log_and_partial_series(monkeypatch):
     _inject_failure(monkeypatch)
-    with pytest.raises(master.SimulationError) as err:
+    with pytest.raises(cosim.SimulationError) as err:
         pysim.run("paper", duration=2.0)
     msg = str(err.value)
     assert "detector" in msg and "fmi2SetInteger" in msg and "window.x0[1]" in msg
@@ -217,7 +218,7 @@ def test_recording_holds_exactly_the_commands_of_every_step(monkeypatch):
     # The recorder writes the frame-rate outputs only when a frame arrives and holds them in between;
     # compare with a copy taken after every single flight-software step.
     seen = []
-    original = master.CoSimulation.make_flight_software
+    original = cosim.CoSimulation.make_flight_software
 
     class Spy:
         def __init__(self, inner):
@@ -232,7 +233,7 @@ def test_recording_holds_exactly_the_commands_of_every_step(monkeypatch):
                          *c.downlink_est, *c.downlink_ref))
             return c
 
-    monkeypatch.setattr(master.CoSimulation, "make_flight_software",
+    monkeypatch.setattr(cosim.CoSimulation, "make_flight_software",
                         lambda self, sc, p: Spy(original(self, sc, p)))
     res = pysim.run("paper", duration=15.0)
     ds = res.dataset

@@ -1,4 +1,4 @@
-"""The master's FMU driver on the glue's test oscillator: buffers, reset between runs, captured logs."""
+"""The co-simulation's FMU driver (pysim.cosim.slave) on the glue's test oscillator: buffers, reset between runs, captured logs."""
 from __future__ import annotations
 
 import math
@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from fmu_support import glue_test_fmu
 
-from pysim.master import FmuError, FmuSlave
+from pysim.cosim import FmuError, FmuSlave
 
 
 @pytest.fixture
@@ -19,9 +19,9 @@ def slave():
 
 def _run(s: FmuSlave, steps: int, h: float, zeta: float = 0.1):
     s.start(0.0, {"omega": 6.0, "zeta": zeta, "x0": 1.0})
-    u = s.group(s.expand("u", 2), "Real")
-    gain = s.group(s.expand("gain", 2), "Integer")
-    out = s.group(["x"], "Real")
+    u = s.group(s.expand("u", 2), "float")
+    gain = s.group(s.expand("gain", 2), "int")
+    out = s.group(["x"], "float")
     u.values[:] = (0.0, 0.0)
     u.set()
     gain.values[:] = (1, 0)
@@ -81,6 +81,6 @@ def test_logs_of_two_instances_do_not_mix():
 
 def test_unknown_variables_are_named(slave):
     with pytest.raises(KeyError, match="no variable 'nope'"):
-        slave.group(["nope"], "Real")
-    with pytest.raises(TypeError, match="gain\\[1\\] is Integer, expected Real"):
-        slave.group(["gain[1]"], "Real")
+        slave.group(["nope"], "float")
+    with pytest.raises(TypeError, match="gain\\[1\\] is Integer, expected a float variable"):
+        slave.group(["gain[1]"], "float")

@@ -4,21 +4,21 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from pysim import _core as core, master
+from pysim import _core as core, cosim
 
 
 def test_initial_error_direction_lands_the_spot_where_asked():
     # eqs. 6-10 as the plant library implements them, with every attitude at identity
     plant = core.transceiver.Plant(core.transceiver.PlantParams())
     for err in ([0.0, 0.0], [75.0, -40.0], [-150.0, 120.0], [3.3, -0.7], [400.0, 250.0]):
-        d = master.uplink_direction_for_error(err)
+        d = cosim.uplink_direction_for_error(err)
         assert np.linalg.norm(d) == pytest.approx(1.0, abs=1e-15)
         pos = np.asarray(plant.uplink_position([0.0, 0.0, 0.0, 1.0], d))
         np.testing.assert_allclose(pos - 64.0, err, rtol=0, atol=1e-9)
 
 
 def test_plant_matrices_are_the_plant_librarys():
-    K_pose, K_vcf = master.plant_matrices(None)
+    K_pose, K_vcf = cosim.plant_matrices()
     assert K_pose.shape == K_vcf.shape == (6, 6)
     # K_pose inverts the sensor geometry: a small pose read through the LVDTs comes back
     plant = core.transceiver.Plant(core.transceiver.PlantParams())

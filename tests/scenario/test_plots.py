@@ -4,7 +4,7 @@ from __future__ import annotations
 import numpy as np
 from matplotlib.patches import Rectangle
 
-from pysim import plots
+from pysim.results import plots
 
 
 def test_figure5a_shows_both_spots_and_the_windows(synthetic_run):

@@ -8,7 +8,10 @@ import numpy as np
 import pytest
 
 from pysim import results as R
-from pysim.results import Requirements, summarize
+from pysim.constants import URAD_PER_PX
+from pysim.results import result as result_module, summarize
+from pysim.results.dataset import jsonable
+from pysim.scenario.model import RequirementsConfig as Requirements
 
 
 def test_white_noise_gives_its_one_sided_psd():
@@ -17,7 +20,7 @@ def test_white_noise_gives_its_one_sided_psd():
     fs, sigma_px, n = 100.0, 0.3, 20000
     x = rng.normal(0.0, sigma_px, (n, 2))
     f, p, mean = R.centroid_noise_psd(x, fs, nperseg=256)
-    expected = 2.0 * (sigma_px * R.URAD_PER_PX) ** 2 / fs
+    expected = 2.0 * (sigma_px * URAD_PER_PX) ** 2 / fs
     # The mean over frequencies is the segments' mean power: relative error ~ sqrt(2 / n); 5 sigma.
     tol = 5.0 * math.sqrt(2.0 / n)
     assert mean == pytest.approx([expected, expected], rel=tol)
@@ -82,7 +85,7 @@ def test_noise_driven_jitter_of_a_known_loop(synthetic_run):
     ds = synthetic_run(noise_px=sigma, dist_px=0.2, loop_gain=g, n_steps=300000)
     mask = R.analysis_mask(ds, 1.0)
     got = R.noise_driven_jitter_urad(ds, mask, nperseg=64)
-    expected = sigma * math.sqrt(g / (2 - g)) * R.URAD_PER_PX
+    expected = sigma * math.sqrt(g / (2 - g)) * URAD_PER_PX
     # ~4600 segments: estimator bias and spread of a few percent at most.
     assert got == pytest.approx([expected, expected], rel=0.08)
     total = R.beam_jitter_urad(ds["uplink_true"].values, ds["uplink_ref"].values, mask)
@@ -116,7 +119,7 @@ def test_summary_when_mode3_is_never_reached(synthetic_run):
     assert s["t_mode2_s"] is None and s["t_mode3_s"] is None and s["t_detect_s"] is None
     assert s["uplink_jitter_urad"] is None and s["centroid_noise_psd_urad2_per_hz"] is None
     assert s["requirements"]["met"] is False
-    text = json.dumps(R._jsonable(s))
+    text = json.dumps(jsonable(s))
     assert "NaN" not in text
 
 
@@ -136,7 +139,7 @@ def test_result_save_writes_everything_or_nothing(synthetic_run, tmp_path, monke
     def boom(*a, **k):
         raise OSError("disk full")
 
-    monkeypatch.setattr(R, "_to_netcdf", boom)
+    monkeypatch.setattr(result_module, "write_netcdf", boom)
     with pytest.raises(OSError):
         res.save(tmp_path / "other", figures=False)
     assert not (tmp_path / "other").exists()

@@ -6,6 +6,7 @@ import tomllib
 
 import pytest
 
+from pysim.environment import DISTURBANCE_CASES
 from pysim import scenario as S
 
 
@@ -39,7 +40,7 @@ def test_builtins_cover_the_paper_and_every_disturbance_case():
     assert paper.rates.h_s == 1e-3 and paper.rates.steps_per_frame == 10
     assert paper.initial_error.sigma_px == 75.0  # 120 arcsec star tracker (section 3.4)
     cases = {S.load_scenario(n).disturbance.case for n in names}
-    assert set(S.DISTURBANCE_CASES) <= cases
+    assert set(DISTURBANCE_CASES) <= cases
 
 
 def test_to_toml_round_trips(tmp_path):

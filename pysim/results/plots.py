@@ -15,10 +15,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from . import results as R
-
-ARRAY_PX = 128  # focal-plane array size
-WINDOW_PX = 4  # subwindow size
+from ..constants import ARRAY_PX, URAD_PER_PX, WINDOW_PX
+from . import statistics as R
 MODE_COLORS = {1: "0.92", 2: "#fff3d6", 3: "#e3f4e3"}
 
 
@@ -98,7 +96,7 @@ def figure5b(ds: xr.Dataset, settle_s: float, summary: dict[str, Any] | None = N
             ax.text(0.5, 0.5, f"mode {mode} never reached", transform=ax.transAxes, ha="center")
             continue
         sel = t >= t_on
-        err = (ds[f"{beam}_true"].values - ds[f"{beam}_ref"].values)[sel] * R.URAD_PER_PX
+        err = (ds[f"{beam}_true"].values - ds[f"{beam}_ref"].values)[sel] * URAD_PER_PX
         sig = R.beam_jitter_urad(ds[f"{beam}_true"].values, ds[f"{beam}_ref"].values, R.analysis_mask(ds, settle_s))
         for a, name in enumerate("xy"):
             label = name + (f": {sig[a]:.2f} urad 1-sigma after settling" if sig else "")

@@ -1,0 +1,190 @@
+"""The fixed-step co-simulation algorithm of the plant and detector FMUs with the flight software.
+
+It knows nothing of recording, events or stop rules (the observers of :mod:`pysim.cosim.observers` do);
+it exposes its state between the phases of a step for them to read.
+
+Order within step k, over [t_k, t_k+1], t_k = t0 + k h (docs/master.md):
+
+1. :meth:`command`: the flight software steps with the plant outputs at t_k and, if one is due, the
+   detector frame that completed at t_k-1 (one step of processing latency, as hardware would have);
+   the observers then see the state at t_k and the commands of step k;
+2. :meth:`advance`: the plant gets the environment at t_k (basebody q, w, dw) and the commands, and
+   steps to t_k+1; its optics outputs at t_k+1, the uplink flux at t_k+1 and the downlink flux (0 while
+   the laser is off) go to the detector; a new window layout is latched only when an integration starts;
+   the detector steps; if a frame completed, its counters are read, to be seen at step k+2.
+"""
+from __future__ import annotations
+
+import numpy as np
+
+from ..constants import N_WINDOWS, READ_PIXELS
+from ..control import Frame
+from .inputs import RunInputs
+from .slave import FmuError, FmuSlave
+
+#: Plant inputs and outputs in buffer order (base names; the slave flattens FMI 2 arrays).
+PLANT_INPUTS = ("basebody.q", "basebody.w", "basebody.dw", "gimbal.tau", "voicecoil.f", "fsm.tau")
+PLANT_OUTPUTS = ("gimbal.angle", "gimbal.rate", "lvdt.s", "uplink.x", "uplink.y", "downlink.x", "downlink.y",
+                 "downlink.az", "downlink.el")
+DETECTOR_INPUTS = ("uplink.x", "uplink.y", "uplink.flux", "downlink.x", "downlink.y", "downlink.flux")
+
+
+class FixedStepAlgorithm:
+    """Plant, detector and flight software stepped at the communication step ``h``.
+
+    Lifecycle: construct once with the two slaves (buffers allocated here) -> per run :meth:`setup`,
+    :meth:`initialize`, then :meth:`command` and :meth:`advance` for k = 0, 1, ...
+
+    Attributes (read by observers)
+    ------------------------------
+    inputs : RunInputs
+        The run being made.
+    flight_software : pysim.control.FlightSoftware
+        The flight software of the run.
+    commands : pysim.control.Commands
+        The commands of the current step (after :meth:`command`).
+    optics : ndarray (6,)
+        Plant optics outputs at t_k: uplink x, y, downlink x, y [px], downlink az, el [rad].
+    frame_seen : bool
+        The flight software processed a frame in the current step.
+    frame_number : int
+        The number of that frame (the detector's ``frame`` output when it was read).
+    window_latched : bool
+        The detector latched a new window layout in the current step (an integration started).
+    window_layout : ndarray (128,) of int32
+        The latched layout: x0 of the 64 windows, then y0.
+    """
+
+    def __init__(self, plant: FmuSlave, detector: FmuSlave):
+        self.plant, self.detector = plant, detector
+        self._p_in = plant.group(list(PLANT_INPUTS), "float")
+        self._p_out = plant.group(list(PLANT_OUTPUTS), "float")
+        self._d_in = detector.group(list(DETECTOR_INPUTS), "float")
+        self._d_win = detector.group(["window.x0", "window.y0"], "int")
+        self._d_frame = detector.group(["frame"], "int")
+        self._d_counts = detector.group(["U", "V", "S"], "float")
+        for slave, g, n in ((plant, self._p_in, 20), (plant, self._p_out, 16), (detector, self._d_win, 2 * N_WINDOWS),
+                            (detector, self._d_counts, 3 * READ_PIXELS)):
+            if g.n_values != n:
+                raise FmuError(f"{slave.name} ({slave.path.name}): {', '.join(g.names[:3])}...: {g.n_values} "
+                               f"values, expected {n}", "")
+        pin, pout, din = self._p_in.values, self._p_out.values, self._d_in.values
+        # Views made once: the loop only copies into them.
+        self.optics = pout[10:16]
+        self._lvdt, self._g_angle, self._g_rate = pout[4:10], pout[0:2], pout[2:4]
+        self._pin_env, self._pin_g, self._pin_v, self._pin_f = pin[0:10], pin[10:12], pin[12:18], pin[18:20]
+        self._din_up, self._din_dn, self._pout_up, self._pout_dn = din[0:2], din[3:5], pout[10:12], pout[12:14]
+        counts = self._d_counts.values
+        self._counts = (counts[:READ_PIXELS], counts[READ_PIXELS:2 * READ_PIXELS], counts[2 * READ_PIXELS:])
+        # Two frame buffers: a frame read at step k is seen at k + 2, so with one step per frame two wait.
+        self._frames = (Frame(), Frame())
+        self._due = [-1, -1]
+        self._window_mode = 1
+        self.inputs: RunInputs | None = None
+        self.flight_software = None
+        self.commands = None
+        self.frame_seen = False
+        self.frame_number = 0
+        self._numbers = [0, 0]
+        self.window_latched = False
+        self.window_layout = self._d_win.values
+
+    @property
+    def groups(self) -> tuple:
+        """The preallocated FMI buffers (:class:`~pysim.cosim.slave.Group`) the algorithm calls."""
+        return self._p_in, self._p_out, self._d_in, self._d_win, self._d_frame, self._d_counts
+
+    # -- lifecycle ---------------------------------------------------------------------------------
+    def setup(self, inputs: RunInputs, flight_software) -> None:
+        """Take the run's inputs and its flight software (reset here)."""
+        self.inputs = inputs
+        self.flight_software = flight_software
+        flight_software.reset()
+        self._spf = inputs.steps_per_frame
+        self._h = inputs.h
+        self._t = inputs.t0 + np.arange(inputs.n_steps + 1) * inputs.h  # integer steps, never accumulated
+        self._due = [-1, -1]
+        self.frame_seen = False
+        self.frame_number = 0
+
+    def initialize(self) -> None:
+        """Both FMUs at t0: parameters, initial inputs, outputs at t0; no window read yet."""
+        inp = self.inputs
+        pin, pout, din, dwin = self._p_in.values, self._p_out.values, self._d_in.values, self._d_win.values
+        self.plant.start(inp.t0, inp.plant_parameters)
+        pin[:] = 0.0
+        pin[0:10] = inp.env_in[0]
+        self._p_in.set()
+        self.plant.end_init()
+        self._p_out.get()
+        self.detector.start(inp.t0, inp.detector_parameters)
+        din[:] = (pout[10], pout[11], inp.uplink_flux[0], pout[12], pout[13], 0.0)
+        self._d_in.set()
+        dwin[:] = -1  # no window read until the flight software lays them out
+        self._d_win.set()
+        self.detector.end_init()
+        self._last_frame = int(self._d_frame.get()[0])
+
+    # -- one step ----------------------------------------------------------------------------------
+    def command(self, k: int):
+        """Phase 1: the flight software's commands for step k (the due frame, if any, processed)."""
+        slot = k & 1
+        frame = self._frames[slot] if self._due[slot] == k else None
+        self.frame_seen = frame is not None
+        if frame is not None:
+            self.frame_number = self._numbers[slot]
+        self.commands = self.flight_software.step(k, self._lvdt, self._g_angle, self._g_rate, frame)
+        return self.commands
+
+    def advance(self, k: int) -> None:
+        """Phase 2: plant and detector over [t_k, t_k+1]; a completed frame's counters are read."""
+        cmd, copyto = self.commands, np.copyto
+        copyto(self._pin_env, self.inputs.env_in[k])
+        copyto(self._pin_g, cmd.gimbal_tau)
+        copyto(self._pin_v, cmd.voicecoil_f)
+        copyto(self._pin_f, cmd.fsm_tau)
+        self._p_in.set()
+        tk = self._t[k]
+        self.plant.do_step(tk, self._h)
+        self._p_out.get()
+        # detector inputs: spots at t_k+1, windows latched at the start of an integration
+        din = self._d_in.values
+        copyto(self._din_up, self._pout_up)
+        copyto(self._din_dn, self._pout_dn)
+        din[2] = self.inputs.uplink_flux[k + 1]
+        din[5] = self.inputs.downlink_flux if cmd.downlink_on else 0.0
+        self._d_in.set()
+        self.window_latched = k % self._spf == 0
+        if self.window_latched:
+            dwin = self._d_win.values
+            dwin[:N_WINDOWS], dwin[N_WINDOWS:] = cmd.window_x0, cmd.window_y0
+            self._d_win.set()
+            self._window_mode = int(cmd.window_mode)
+        self.detector.do_step(tk, self._h)
+        # an integration ends with step k = m N - 1: its counters are read now and seen at step k + 2
+        if (k + 1) % self._spf == 0:
+            self._read_frame(k)
+
+    def _read_frame(self, k: int) -> None:
+        now = int(self._d_frame.get()[0])
+        if now != self._last_frame + 1:
+            raise FmuError(f"detector ({self.detector.path.name}): output frame = {now} after step {k}, expected "
+                           f"{self._last_frame + 1} (one integration per {self._spf} steps)",
+                           self.detector.log_text())
+        self._last_frame = now
+        self._d_counts.get()
+        slot = k & 1  # (k + 2) & 1
+        f = self._frames[slot]
+        np.copyto(f.U, self._counts[0])
+        np.copyto(f.V, self._counts[1])
+        np.copyto(f.S, self._counts[2])
+        dwin = self._d_win.values
+        np.copyto(f.x0, dwin[:N_WINDOWS])
+        np.copyto(f.y0, dwin[N_WINDOWS:])
+        f.mode = self._window_mode
+        self._due[slot] = k + 2
+        self._numbers[slot] = now
+
+    def time(self, k: int) -> float:
+        """[s] t_k."""
+        return float(self._t[k])

@@ -1,0 +1,147 @@
+"""Scenario -> everything a run is made of, computed and checked before anything runs.
+
+:func:`prepare` turns a checked :class:`~pysim.scenario.Scenario` into :class:`RunInputs`: the seeds of
+every random stream, the environment series at the steps (basebody attitude, rate and acceleration; the
+uplink flux), the initial pointing error and the uplink direction that produces it, the FMU parameters
+(by base name: the slave flattens arrays for FMI 2), the processing configuration and the plant
+matrices K_pose and K_vcf. A bad value in a user's data file is a :class:`~pysim.scenario.ScenarioError`
+raised here, before any FMU is touched.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any, Callable, Sequence
+
+import numpy as np
+
+from .. import environment as env
+from ..constants import K_OS
+from ..scenario import Scenario, ScenarioError
+
+#: The random streams of a run, each seeded from the scenario's one seed.
+STREAMS = ("disturbance", "scintillation", "plant", "detector", "initial_error")
+
+
+def stream_seeds(master_seed: int) -> dict[str, int]:
+    """Independent 31-bit seeds for every random stream, derived from the scenario's seed
+    (numpy ``SeedSequence.spawn``: adding a stream at the end never changes the others)."""
+    ss = np.random.SeedSequence(int(master_seed))
+    return {n: int(c.generate_state(1, np.uint32)[0] & 0x7FFFFFFF) for n, c in zip(STREAMS, ss.spawn(len(STREAMS)))}
+
+
+def uplink_direction_for_error(error_px: Sequence[float]) -> np.ndarray:
+    """Inertial uplink direction that puts the spot at the boresight pixel + ``error_px`` with every
+    attitude at identity.
+
+    Eqs. 7-10: x = 64 - K_OS theta_AZ, y = 64 - K_OS theta_EL, theta_AZ = atan2(i_x, i_y),
+    theta_EL = atan2(i_z, sqrt(i_x^2 + i_y^2)), boresight +y of PF.
+    """
+    az = -float(error_px[0]) / K_OS
+    el = -float(error_px[1]) / K_OS
+    return np.array([math.sin(az) * math.cos(el), math.cos(az) * math.cos(el), math.sin(el)])
+
+
+def plant_matrices() -> tuple[np.ndarray, np.ndarray]:
+    """K_pose (eq. 4) and K_vcf (eq. 5) of the plant's built-in description (the one the FMU uses)."""
+    from .. import _core
+
+    plant = _core.transceiver.Plant(_core.transceiver.PlantParams())
+    return np.asarray(plant.K_pose()), np.asarray(plant.K_vcf())
+
+
+@dataclass
+class RunInputs:
+    """Everything one run is made of (see the module docstring); built by :func:`prepare`."""
+
+    scenario: Scenario
+    h: float  #: [s] communication step
+    steps_per_frame: int
+    n_steps: int
+    t0: float
+    seeds: dict[str, int]
+    env_in: np.ndarray  #: (n_steps + 1, 10) plant environment inputs per step: q_IF2BB (4), w (3), dw (3)
+    uplink_flux: np.ndarray  #: (n_steps + 1,) [photons/s] uplink flux at the array per step
+    initial_error_px: np.ndarray  #: (2,) [px] the star-tracker placement error of this run
+    plant_parameters: dict[str, Any]
+    detector_parameters: dict[str, Any]
+    downlink_flux: float  #: [photons/s] downlink flux on the array while the laser is on
+    K_pose: np.ndarray
+    K_vcf: np.ndarray
+    #: the basebody PSD the uplink estimator is fitted to (f_hz -> rad^2/Hz), None without estimator
+    disturbance_psd: Callable[[np.ndarray], np.ndarray] | None = None
+    attrs: dict[str, Any] = field(default_factory=dict)  #: Dataset attributes of the run
+
+    @property
+    def frame_time(self) -> float:
+        """[s] time between detector frames."""
+        return self.h * self.steps_per_frame
+
+
+def _environment(sc: Scenario, seeds: dict[str, int], t: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The environment at the steps ``t``: plant inputs (q, w, dw) and the uplink flux."""
+    span = (t.size - 1) * sc.rates.h_s + 2.0  # the records run past t_n so that a 1 Hz case brackets it
+    scn = sc.scintillation
+    where = "disturbance"
+    try:
+        dist = env.disturbance(sc.disturbance.case, span, seeds["disturbance"], scale=sc.disturbance.scale)
+        q, w, dw = env.interpolate_attitude(dist, t)
+        where = "scintillation"
+        scint = env.scintillation(scn.case, span, seeds["scintillation"], link=sc.link_budget(),
+                                  wind_speed_m_s=scn.wind_speed_m_s, zenith_deg=scn.zenith_deg,
+                                  distribution=scn.distribution, n_beams=scn.n_beams)
+        flux = env.interpolate_flux(scint, t)
+    except ValueError as e:  # a user's data file (DataFileError names its line) or a record too short
+        raise ScenarioError(f"{sc.source}: {where}.case = {getattr(sc, where).case!r}: {e}") from None
+    return np.ascontiguousarray(np.concatenate([q, w, dw], axis=1)), flux
+
+
+def _detector_parameters(sc: Scenario, seed: int) -> dict[str, Any]:
+    det = sc.detector
+    return {
+        "seed": seed, "steps_per_frame": sc.rates.steps_per_frame, "slot_time": det.slot_time_s,
+        "counter_offset": det.counter_offset, "background.flux": det.background_flux,
+        "uplink.sigma": det.uplink_sigma_px, "downlink.sigma": det.downlink_sigma_px,
+        "earth.diameter": det.earth_diameter_px, "earth.flux": det.earth_flux,
+        "earth.phase": det.earth_phase, "earth.bright_limb_angle": det.earth_bright_limb_angle,
+        "background.file": det.background_file, "earth.offset": list(det.earth_offset_px),
+    }
+
+
+def _estimator_psd(sc: Scenario) -> Callable[[np.ndarray], np.ndarray] | None:
+    """The estimator's view of the basebody motion: a built-in case's PSD, handed over as data."""
+    est = sc.control.estimator
+    if sc.control.uplink.estimator == "none":
+        return None
+    case, scale = est.disturbance_case, est.disturbance_scale
+    return lambda f_hz: env.disturbance_psd(case, f_hz, scale=scale)
+
+
+def prepare(sc: Scenario) -> RunInputs:
+    """Everything a run of ``sc`` needs, computed before the first step.
+
+    Raises
+    ------
+    ScenarioError
+        A user's data file is malformed or too short (the message names the key, the file and the line).
+    """
+    h, spf, n, t0 = sc.rates.h_s, sc.rates.steps_per_frame, sc.n_steps, 0.0
+    seeds = stream_seeds(sc.seed)
+    t = t0 + np.arange(n + 1) * h  # integer steps, never accumulated
+    env_in, flux = _environment(sc, seeds, t)
+    err_px = (np.random.default_rng(seeds["initial_error"]).normal(0.0, sc.initial_error.sigma_px, 2)
+              + np.asarray(sc.initial_error.offset_px))
+    plant = {"seed": seeds["plant"], "lvdt.noise_density": sc.plant.lvdt_noise_density,
+             "uplink.direction": uplink_direction_for_error(err_px)}
+    K_pose, K_vcf = plant_matrices()
+    attrs = {
+        "scenario": sc.name, "seed": int(sc.seed), "h_s": h, "steps_per_frame": spf, "t0_s": t0,
+        "settle_s": sc.analysis.settle_s, "psd_nperseg": sc.analysis.psd_nperseg,
+        "initial_error_px": [float(e) for e in err_px],
+        "disturbance_case": sc.disturbance.case, "scintillation_case": sc.scintillation.case,
+    }
+    return RunInputs(scenario=sc, h=h, steps_per_frame=spf, n_steps=n, t0=t0, seeds=seeds, env_in=env_in,
+                     uplink_flux=flux, initial_error_px=err_px, plant_parameters=plant,
+                     detector_parameters=_detector_parameters(sc, seeds["detector"]),
+                     downlink_flux=float(sc.detector.downlink_flux), K_pose=K_pose, K_vcf=K_vcf,
+                     disturbance_psd=_estimator_psd(sc), attrs=attrs)

@@ -1,0 +1,159 @@
+"""Observers of a run, as libcosim's: told when the simulation is initialised, when a step's commands are
+known, when a frame was processed and when a step completes; they read the algorithm's state and record
+nothing the algorithm needs. A stop rule is an observer that asks the algorithm's execution to stop.
+
+- :class:`Recorder`: the time series (one row per step, preallocated);
+- :class:`EventLog`: the flight software's events with their steps;
+- :class:`Progress`: calls a ``progress(k, n)`` function now and then;
+- :class:`StopAtMode3`: ends the run when mode 3 is first reached (acquisition studies).
+"""
+from __future__ import annotations
+
+from typing import Any, Callable
+
+import numpy as np
+import xarray as xr
+
+from ..results import timeseries_dataset
+from .algorithm import FixedStepAlgorithm
+
+
+class Observer:
+    """Base class: every notification does nothing; a subclass overrides the ones it needs.
+
+    The execution calls only the methods a subclass overrides (no call per step for the others).
+    """
+
+    def simulation_initialized(self, algo: FixedStepAlgorithm) -> None:
+        """The FMUs are initialised at t0; the run has ``algo.inputs.n_steps`` steps."""
+
+    def step_commanded(self, k: int, algo: FixedStepAlgorithm) -> None:
+        """The state at t_k and the commands of step k are known (every step)."""
+
+    def frame_processed(self, k: int, algo: FixedStepAlgorithm) -> None:
+        """The flight software processed a frame in step k (also called at k = 0, the initial state)."""
+
+    def step_complete(self, k: int, algo: FixedStepAlgorithm) -> None:
+        """The FMUs have stepped to t_k+1."""
+
+    stop_requested: bool = False  #: set by a stop rule; the execution ends after the current notification
+
+
+def overrides(observer: Observer, method: str) -> bool:
+    """True when ``observer`` implements ``method`` itself (not the base class's no-op)."""
+    return getattr(type(observer), method) is not getattr(Observer, method)
+
+
+class Recorder(Observer):
+    """The time series of a run: preallocated arrays, row ``k`` holds the state at ``t_k = t0 + k h``.
+
+    Frame-rate values (mode, flags, estimates, references, frame) are written when a frame was processed
+    and held over the rows between (:meth:`dataset`), so a run that stops early yields a partial record.
+    """
+
+    def simulation_initialized(self, algo: FixedStepAlgorithm) -> None:
+        inp = algo.inputs
+        n = inp.n_steps
+        self.n = 0  #: rows filled
+        self.mode = np.zeros(n, np.int8)
+        self.uplink_valid = np.zeros(n, np.int8)
+        self.downlink_on = np.zeros(n, np.int8)
+        self.frame = np.zeros(n, np.int32)  # detector frame the flight software processed at this step
+        self.optics = np.full((n, 6), np.nan)  # plant optics outputs: uplink x, y, downlink x, y, az, el
+        self.uplink_est = np.full((n, 2), np.nan)
+        self.uplink_ref = np.full((n, 2), np.nan)
+        self.downlink_est = np.full((n, 2), np.nan)
+        self.downlink_ref = np.full((n, 2), np.nan)
+        self.sampled = np.zeros(n, bool)  # rows where the frame-rate values were written
+        # The environment's part of the record is known before the first step.
+        q = inp.env_in[:n, 0:4]
+        self.uplink_flux = inp.uplink_flux[:n].copy()
+        self.basebody_angle = 2.0 * q[:, :3] * np.where(q[:, 3:4] < 0, -1.0, 1.0)
+        self._rows = self.optics  # bound once for the per-step copy
+
+    def step_commanded(self, k: int, algo: FixedStepAlgorithm) -> None:
+        np.copyto(self._rows[k], algo.optics)
+        self.n = k + 1
+
+    def frame_processed(self, k: int, algo: FixedStepAlgorithm) -> None:
+        cmd = algo.commands
+        self.sampled[k] = True
+        self.mode[k] = cmd.mode
+        self.uplink_valid[k] = cmd.uplink_valid
+        self.downlink_on[k] = cmd.downlink_on
+        self.frame[k] = algo.frame_number if algo.frame_seen else 0
+        self.uplink_est[k] = cmd.uplink_est
+        self.uplink_ref[k] = cmd.uplink_ref
+        self.downlink_est[k] = cmd.downlink_est
+        self.downlink_ref[k] = cmd.downlink_ref
+
+    def _fill_forward(self) -> None:
+        """Hold each frame-rate value from its last sampled row over the rows that follow it."""
+        n = self.n
+        rows = np.arange(n)
+        idx = np.maximum.accumulate(np.where(self.sampled[:n], rows, 0))
+        for a in (self.mode, self.uplink_valid, self.downlink_on, self.frame, self.uplink_est,
+                  self.uplink_ref, self.downlink_est, self.downlink_ref):
+            a[:n] = a[idx]
+
+    def dataset(self, t0: float, h: float, attrs: dict[str, Any]) -> xr.Dataset:
+        """The filled rows as the Dataset of ``timeseries.nc``."""
+        if self.n:
+            self._fill_forward()
+        o = self.optics
+        columns = {
+            "mode": self.mode, "uplink_true": o[:, 0:2], "uplink_est": self.uplink_est,
+            "uplink_ref": self.uplink_ref, "downlink_true": o[:, 2:4], "downlink_est": self.downlink_est,
+            "downlink_ref": self.downlink_ref, "downlink_inertial": o[:, 4:6], "uplink_valid": self.uplink_valid,
+            "uplink_flux": self.uplink_flux, "basebody_angle": self.basebody_angle,
+            "downlink_on": self.downlink_on, "frame": self.frame,
+        }
+        return timeseries_dataset(columns, self.n, t0, h, attrs)
+
+
+class EventLog(Observer):
+    """The flight software's events ``(k, name)`` and the window layouts latched in each mode."""
+
+    def simulation_initialized(self, algo: FixedStepAlgorithm) -> None:
+        self.events: list[tuple[int, str]] = []
+        self.layouts: dict[int, list[int]] = {}
+
+    def frame_processed(self, k: int, algo: FixedStepAlgorithm) -> None:
+        new = algo.commands.events[len(self.events):]
+        if new:
+            self.events.extend(new)
+
+    def step_complete(self, k: int, algo: FixedStepAlgorithm) -> None:
+        if algo.window_latched:  # the first layout read in each mode, and the last one in mode 3
+            mode = int(algo.commands.mode)
+            if mode not in self.layouts or mode == 3:
+                self.layouts[mode] = algo.window_layout.tolist()
+
+
+class Progress(Observer):
+    """Calls ``progress(k, n)`` about 200 times over a run, and ``progress(n, n)`` when told :meth:`done`."""
+
+    def __init__(self, progress: Callable[[int, int], None]):
+        self.progress = progress
+
+    def simulation_initialized(self, algo: FixedStepAlgorithm) -> None:
+        self.n = algo.inputs.n_steps
+        self.every = max(1, self.n // 200)
+
+    def step_complete(self, k: int, algo: FixedStepAlgorithm) -> None:
+        if k % self.every == 0:
+            self.progress(k, self.n)
+
+    def done(self, n: int) -> None:
+        self.progress(n, n)
+
+
+class StopAtMode3(Observer):
+    """Stop rule: end the run in the step where mode 3 is first commanded (after it is recorded)."""
+
+    def simulation_initialized(self, algo: FixedStepAlgorithm) -> None:
+        self.stop_requested = False
+
+    def frame_processed(self, k: int, algo: FixedStepAlgorithm) -> None:
+        if algo.commands.mode == 3:
+            self.stop_requested = True

@@ -1,0 +1,26 @@
+"""Results of a run: pure statistics on its Dataset, the summary, the Dataset and its files, the figures.
+
+- :mod:`.statistics`: jitter, masks, centroid-noise PSD (functions of a Dataset);
+- :mod:`.summary`: ``summary.json`` and the requirement table;
+- :mod:`.dataset`: ``timeseries.nc`` (the Dataset, netCDF writing and reading);
+- :mod:`.plots`: the paper's Figures 5a, 5b, 6a, 6b (statistics only);
+- :mod:`.result`: :class:`Result` and its files, written all or nothing.
+"""
+from .dataset import VARIABLES, netcdf_engine, open_timeseries, timeseries_dataset
+from .result import Result
+from .statistics import (
+    analysis_mask,
+    beam_jitter_urad,
+    centroid_noise_psd,
+    centroid_noise_px,
+    frame_spans,
+    inertial_jitter_urad,
+    mode_entry_time,
+    noise_driven_jitter_urad,
+)
+from .summary import SUMMARY_KEYS, requirements_table, summarize
+
+__all__ = ["Result", "SUMMARY_KEYS", "VARIABLES", "analysis_mask", "beam_jitter_urad", "centroid_noise_psd",
+           "centroid_noise_px", "frame_spans", "inertial_jitter_urad", "mode_entry_time", "netcdf_engine",
+           "noise_driven_jitter_urad", "open_timeseries", "requirements_table", "summarize",
+           "timeseries_dataset"]

@@ -1,0 +1,169 @@
+"""Statistics of a run, computed from its Dataset alone (synthetic data tests them; a saved
+``timeseries.nc`` can be analysed again later).
+
+Units: focal-plane positions in pixels and angles in radians in the Dataset; results in microradians
+through the optical sensitivity K_OS (8 urad per pixel, :mod:`pysim.constants`).
+"""
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import scipy.signal
+import xarray as xr
+
+from ..constants import URAD_PER_PX
+
+
+def mode_entry_time(ds: xr.Dataset, mode: int) -> float | None:
+    """Time [s] of the first step in ``mode``, None if the run never reached it."""
+    hits = np.flatnonzero(ds["mode"].values == mode)
+    return float(ds["time"].values[hits[0]]) if hits.size else None
+
+
+def analysis_mask(ds: xr.Dataset, settle_s: float) -> np.ndarray:
+    """Steps that count for the jitter figures: in mode 3, at least ``settle_s`` after mode 3 began.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        A run's time series.
+    settle_s : float
+        [s] settling time after the first entry into mode 3 (the point-ahead profile and the downlink
+        loop's transient must be over).
+    """
+    t3 = mode_entry_time(ds, 3)
+    if t3 is None:
+        return np.zeros(ds.sizes["time"], bool)
+    return (ds["mode"].values == 3) & (ds["time"].values >= t3 + settle_s)
+
+
+def beam_jitter_urad(true_px: np.ndarray, ref_px: np.ndarray, mask: np.ndarray) -> list[float] | None:
+    """1-sigma (standard deviation) per axis of true minus reference spot position, in urad.
+
+    The mean is removed (a constant centroid bias is an offset, not jitter). None when fewer than two
+    samples are selected.
+    """
+    err = (np.asarray(true_px) - np.asarray(ref_px))[mask]
+    if err.shape[0] < 2:
+        return None
+    return [float(s) for s in err.std(axis=0) * URAD_PER_PX]
+
+
+def inertial_jitter_urad(az_el_rad: np.ndarray, mask: np.ndarray) -> list[float] | None:
+    """1-sigma per axis of the inertial downlink direction after settling, in urad.
+
+    As the paper's Figure 6a (bottom) shows the motion about the pointing direction, a straight line
+    (offset and drift, least squares) is removed from each axis over the selected samples before the
+    standard deviation: the offset is the pointing direction itself and a drift over the window is not
+    jitter. None when fewer than three samples are selected.
+    """
+    sel = np.asarray(az_el_rad)[mask]
+    if sel.shape[0] < 3:
+        return None
+    detrended = scipy.signal.detrend(sel, axis=0, type="linear")
+    return [float(s) for s in detrended.std(axis=0) * 1e6]
+
+
+def frame_spans(ds: xr.Dataset) -> tuple[np.ndarray, np.ndarray]:
+    """Steps at which the flight software received a new frame, and that frame's number.
+
+    Returns
+    -------
+    steps : ndarray of int
+        Row indices k where ``frame`` changed to a new, non-zero number.
+    numbers : ndarray of int
+        The frame numbers (1-based count of completed integrations).
+    """
+    fr = ds["frame"].values.astype(np.int64)
+    prev = np.concatenate(([0], fr[:-1]))
+    steps = np.flatnonzero((fr != prev) & (fr > 0))
+    return steps, fr[steps]
+
+
+def _frames_seen(ds: xr.Dataset, mask: np.ndarray):
+    """The frames the flight software received at selected steps: step, estimate, and the mean true and
+    reference uplink positions over each frame's integration.
+
+    Frame n (1-based) integrates detector steps (n-1) N .. n N - 1, N = steps_per_frame; detector step
+    j sees the spot at t_{j+1} (the plant's output after its step), so frame n's rows of ``uplink_true``
+    are (n-1) N + 1 .. n N. Its estimate is at the row where ``frame`` became n.
+    """
+    spf = int(ds.attrs["steps_per_frame"])
+    steps, numbers = frame_spans(ds)
+    complete = (ds.sizes["time"] - 1) // spf  # frames whose rows are all recorded
+    keep = (numbers <= complete) & mask[steps]
+    steps, numbers = steps[keep], numbers[keep]
+
+    def frame_mean(name):
+        rows = ds[name].values[1:1 + complete * spf]
+        return rows.reshape(complete, spf, 2).mean(axis=1)[numbers - 1]
+
+    return steps, ds["uplink_est"].values[steps], frame_mean("uplink_true"), frame_mean("uplink_ref")
+
+
+def centroid_noise_px(ds: xr.Dataset, mask: np.ndarray) -> np.ndarray:
+    """Estimated minus true uplink centroid [px], one row per valid frame seen at a selected step; the
+    true position is the mean over the frame's integration (see :func:`_frames_seen`)."""
+    steps, est, true, _ = _frames_seen(ds, mask)
+    valid = ds["uplink_valid"].values[steps].astype(bool)
+    return (est - true)[valid].reshape(-1, 2)
+
+
+def centroid_noise_psd(noise_px: np.ndarray, fs: float, nperseg: int = 256
+                       ) -> tuple[np.ndarray, np.ndarray, list[float] | None]:
+    """One-sided Welch PSD of the centroid noise, in urad^2/Hz, and its mean level per axis.
+
+    Parameters
+    ----------
+    noise_px : ndarray (n, 2)
+        Estimated minus true centroid per frame [px].
+    fs : float
+        [Hz] frame rate.
+    nperseg : int
+        Welch segment length (Hann window, half overlap); shortened to the record if longer.
+
+    Returns
+    -------
+    f : ndarray
+        [Hz] frequencies.
+    psd : ndarray (len(f), 2)
+        [urad^2/Hz] one-sided PSD per axis.
+    mean : list of float or None
+        Mean of the PSD over 0 < f < fs/2 (the DC bin is removed by the mean subtraction and the
+        Nyquist bin is not doubled in a one-sided estimate, so both would bias the mean low). None if
+        there are fewer than 16 frames.
+    """
+    x = np.asarray(noise_px, float) * URAD_PER_PX
+    if x.shape[0] < 16:
+        return np.zeros(0), np.zeros((0, 2)), None
+    f, p = scipy.signal.welch(x, fs=fs, nperseg=min(nperseg, x.shape[0]), detrend="constant",
+                              scaling="density", axis=0)
+    inner = (f > 0) & (f < fs / 2)
+    return f, p, [float(v) for v in p[inner].mean(axis=0)]
+
+
+def noise_driven_jitter_urad(ds: xr.Dataset, mask: np.ndarray, nperseg: int = 256) -> list[float] | None:
+    """Part of the uplink jitter driven by the centroid noise, per axis [urad], measured from the data.
+
+    The frame-averaged tracking error e = true - ref responds to the centroid noise n through the
+    closed loop; the disturbance is independent of n, so the part of e coherent with n is the
+    noise-driven jitter: its PSD is |P_ne|^2 / P_nn (Welch cross- and auto-spectra), integrated over
+    frequency. This is the measured counterpart of section 4's sqrt(PSD x loop bandwidth). A frame
+    without a valid centroid gives the loop no measurement (it coasts): no noise enters then. None with
+    fewer than 4 nperseg frames.
+    """
+    fs = 1.0 / (float(ds.attrs["h_s"]) * int(ds.attrs["steps_per_frame"]))
+    _, est, true, ref = _frames_seen(ds, mask)
+    if est.shape[0] < 4 * nperseg:
+        return None
+    noise = est - true
+    nn = np.where(np.isfinite(noise), noise, 0.0) * URAD_PER_PX
+    ee = (true - ref) * URAD_PER_PX
+    out = []
+    for a in range(2):
+        f, pnn = scipy.signal.welch(nn[:, a], fs=fs, nperseg=nperseg)
+        _, pne = scipy.signal.csd(nn[:, a], ee[:, a], fs=fs, nperseg=nperseg)
+        coherent = np.abs(pne) ** 2 / np.where(pnn > 0, pnn, np.inf)
+        out.append(float(math.sqrt(np.trapezoid(coherent, f))))
+    return out

@@ -1,0 +1,106 @@
+"""The run summary (summary.json, docs/master.md) and its terminal table."""
+from __future__ import annotations
+
+from typing import Any
+
+import xarray as xr
+
+from .statistics import (analysis_mask, beam_jitter_urad, centroid_noise_psd, centroid_noise_px,
+                         inertial_jitter_urad, mode_entry_time)
+
+#: Keys of summary.json in interface order (the run adds ``status``, ``error`` and ``events`` after them).
+SUMMARY_KEYS = (
+    "scenario", "seed", "duration_s", "wall_time_s", "real_time_factor",
+    "acquired", "t_detect_s", "t_mode2_s", "t_mode3_s",
+    "uplink_jitter_urad", "downlink_jitter_urad", "downlink_inertial_jitter_urad",
+    "centroid_noise_psd_urad2_per_hz", "requirements",
+)
+
+
+def summarize(ds: xr.Dataset, *, scenario: str, seed: int, wall_time_s: float, settle_s: float,
+              requirements: Any, psd_nperseg: int = 256,
+              events: list[tuple[float, str]] | None = None) -> dict[str, Any]:
+    """The run summary (``summary.json``, docs/master.md) from a run's Dataset.
+
+    Parameters
+    ----------
+    ds : xarray.Dataset
+        The run's time series; attributes ``h_s`` and ``steps_per_frame`` are required.
+    scenario, seed :
+        Recorded as given.
+    wall_time_s : float
+        [s] wall time of the stepping loop.
+    settle_s : float
+        [s] settling time after entering mode 3, see :func:`analysis_mask`.
+    requirements : object
+        The limits, as attributes ``uplink_jitter_urad`` and ``downlink_inertial_jitter_urad`` [urad]
+        (the scenario's [requirements] table); ``met`` is true when the run acquired and every axis is within them.
+    psd_nperseg : int
+        Welch segment length for the centroid-noise PSD.
+    events : list of (float, str), optional
+        Scenario events (time [s], name); ``t_detect_s`` is the first ``detection`` event, or the entry
+        into mode 2 when the flight software logged none.
+    """
+    h = float(ds.attrs["h_s"])
+    spf = int(ds.attrs["steps_per_frame"])
+    n = ds.sizes["time"]
+    duration = n * h
+    t2, t3 = mode_entry_time(ds, 2), mode_entry_time(ds, 3)
+    t_detect = next((t for t, name in (events or []) if name == "detection"), t2)
+    mask = analysis_mask(ds, settle_s)
+    up = beam_jitter_urad(ds["uplink_true"].values, ds["uplink_ref"].values, mask)
+    dn = beam_jitter_urad(ds["downlink_true"].values, ds["downlink_ref"].values, mask)
+    inert = inertial_jitter_urad(ds["downlink_inertial"].values, mask)
+    _, _, psd = centroid_noise_psd(centroid_noise_px(ds, mask), 1.0 / (h * spf), psd_nperseg)
+    acquired = t3 is not None
+    met = bool(acquired and up is not None and inert is not None
+               and max(up) <= requirements.uplink_jitter_urad
+               and max(inert) <= requirements.downlink_inertial_jitter_urad)
+    return {
+        "scenario": scenario,
+        "seed": int(seed),
+        "duration_s": duration,
+        "wall_time_s": float(wall_time_s),
+        "real_time_factor": duration / wall_time_s if wall_time_s > 0 else None,
+        "acquired": acquired,
+        "t_detect_s": t_detect,
+        "t_mode2_s": t2,
+        "t_mode3_s": t3,
+        "uplink_jitter_urad": up,
+        "downlink_jitter_urad": dn,
+        "downlink_inertial_jitter_urad": inert,
+        "centroid_noise_psd_urad2_per_hz": psd,
+        "requirements": {
+            "uplink_jitter_urad": requirements.uplink_jitter_urad,
+            "downlink_inertial_jitter_urad": requirements.downlink_inertial_jitter_urad,
+            "met": met,
+        },
+    }
+
+
+def requirements_table(summary: dict[str, Any]) -> str:
+    """The terminal table of the requirements: measured value per axis, limit, met or not."""
+    req = summary.get("requirements", {})
+
+    def fmt(v):
+        return "-" if v is None else f"{v:.3f}"
+
+    rows = [
+        ("uplink jitter [urad, 1 sigma]", summary.get("uplink_jitter_urad"), req.get("uplink_jitter_urad")),
+        ("downlink inertial jitter [urad, 1 sigma]", summary.get("downlink_inertial_jitter_urad"),
+         req.get("downlink_inertial_jitter_urad")),
+    ]
+    lines = [f"{'requirement':42s} {'x / az':>8s} {'y / el':>8s} {'limit':>7s}  met"]
+    for label, val, lim in rows:
+        met = val is not None and lim is not None and max(val) <= lim
+        a, b = (val if val is not None else [None, None])
+        lines.append(f"{label:42s} {fmt(a):>8s} {fmt(b):>8s} {fmt(lim):>7s}  {'yes' if met else 'NO'}")
+    extra = [("downlink focal-plane jitter [urad]", summary.get("downlink_jitter_urad")),
+             ("centroid noise PSD [urad^2/Hz]", summary.get("centroid_noise_psd_urad2_per_hz"))]
+    for label, val in extra:
+        a, b = (val if val is not None else [None, None])
+        lines.append(f"{label:42s} {fmt(a):>8s} {fmt(b):>8s}")
+    times = ", ".join(f"{k[2:-2]} {fmt(summary.get(k))} s" for k in ("t_detect_s", "t_mode2_s", "t_mode3_s"))
+    lines.append(f"acquired: {'yes' if summary.get('acquired') else 'NO'} ({times}); "
+                 f"all requirements met: {'yes' if req.get('met') else 'NO'}")
+    return "\n".join(lines)

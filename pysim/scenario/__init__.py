@@ -1,0 +1,23 @@
+"""Scenarios: every parameter of a closed-loop run, read from TOML and checked before anything runs.
+
+- :mod:`.model`: the tables (dataclasses made with :func:`pysim.schema.param`);
+- :mod:`.loading`: reading, checking, overrides (:func:`load_scenario`, :class:`ScenarioError`);
+- :mod:`.builtins`: the built-in files (``builtin/*.toml``) and the docs' key table.
+"""
+from ..schema import to_dict, to_toml
+from .builtins import keys_markdown, write_builtins
+from .loading import (
+    BUILTIN_DIR,
+    ScenarioError,
+    builtin_names,
+    builtin_path,
+    checked,
+    load_scenario,
+    scenario_from_dict,
+    with_overrides,
+)
+from .model import Scenario
+
+__all__ = ["BUILTIN_DIR", "Scenario", "ScenarioError", "builtin_names", "builtin_path", "checked",
+           "keys_markdown", "load_scenario", "scenario_from_dict", "to_dict", "to_toml", "with_overrides",
+           "write_builtins"]

@@ -1,0 +1,58 @@
+"""Maintenance of the built-in scenario files and of the scenario-key table in the docs."""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+
+from ..environment import DISTURBANCE_CASES
+from ..schema import markdown_table, to_toml
+from .loading import BUILTIN_DIR, builtin_names, scenario_from_dict
+from .model import Scenario
+
+_HEADER = """\
+# Built-in scenario '{name}': every parameter of the run (docs/master.md lists the keys).
+# link.power_per_beam_w = 5 W is an assumption (the paper gives no beacon power): it puts the
+# centroid noise at the paper's Figure 6b level, 0.038 urad^2/Hz (docs/master.md).
+"""
+
+
+def keys_markdown() -> str:
+    """Markdown table of every scenario key outside [control.*]: unit, accepted values, default, meaning.
+
+    docs/master.md carries this table (the [control.*] keys are in docs/control.md); a test keeps them
+    in step.
+    """
+    return markdown_table(Scenario, skip=lambda path: path == "control")
+
+
+def write_builtins(control_defaults: bool = True) -> list[Path]:
+    """Rewrite the built-in scenario files with every key, keeping their values.
+
+    Parameters
+    ----------
+    control_defaults : bool
+        Take the [control.*] values from the current ``ControlConfig`` defaults (the flight software's
+        design, which its developers tune) instead of the files' values.
+
+    Returns
+    -------
+    list of Path
+        The files written.
+    """
+    written = []
+    for name in builtin_names():
+        path = BUILTIN_DIR / f"{name}.toml"
+        data = tomllib.loads(path.read_text())
+        if control_defaults:
+            data.pop("control", None)
+        sc = scenario_from_dict(data, str(path))
+        # keep the case names as written (loading resolves files to absolute paths)
+        sc.disturbance.case = data.get("disturbance", {}).get("case", sc.disturbance.case)
+        sc.scintillation.case = data.get("scintillation", {}).get("case", sc.scintillation.case)
+        sc.detector.background_file = data.get("detector", {}).get("background_file", "")
+        # The estimator's disturbance model must be the run's own (docs/estimation.md: a wrong one hurts).
+        if control_defaults and sc.disturbance.case in DISTURBANCE_CASES:
+            sc.control.estimator.disturbance_case = sc.disturbance.case
+        path.write_text(_HEADER.format(name=name) + to_toml(sc))
+        written.append(path)
+    return written

@@ -1,0 +1,149 @@
+"""Reading, checking and overriding scenarios: every check that can be made before a run is made here.
+
+Unknown keys, wrong types and out-of-range values raise :class:`ScenarioError`, whose message names the
+file, the key path, the value and what was expected; the command line turns it into exit code 2.
+"""
+from __future__ import annotations
+
+import tomllib
+from pathlib import Path
+from typing import Any
+
+from ..control import validate as validate_control
+from ..environment import DISTURBANCE_CASES, SCINTILLATION_CASES
+from ..schema import SchemaError, build, to_dict
+from .model import Scenario
+
+BUILTIN_DIR = Path(__file__).with_name("builtin")
+
+
+class ScenarioError(ValueError):
+    """A scenario (file, key or value) is not acceptable; the message says where and why."""
+
+
+def builtin_names() -> list[str]:
+    """Names of the built-in scenarios (``pysim/scenario/builtin/*.toml``)."""
+    return sorted(p.stem for p in BUILTIN_DIR.glob("*.toml"))
+
+
+def builtin_path(name: str) -> Path:
+    """The TOML file of built-in scenario ``name``."""
+    if name not in builtin_names():
+        raise ScenarioError(f"scenario {name!r}: expected a built-in name ({', '.join(builtin_names())}) "
+                            "or a path to a .toml file")
+    return BUILTIN_DIR / f"{name}.toml"
+
+
+def _base_folder(source: str) -> Path:
+    """The folder that a scenario's relative file names are resolved against (absolute)."""
+    return (Path(source).parent if source[:1] != "<" else Path.cwd()).absolute()
+
+
+def _check_consistency(sc: Scenario, base: Path) -> None:
+    """Checks that involve more than one key, or the file system; resolves user files absolutely."""
+    h = sc.rates.h_s
+    try:  # the controllers' frequencies against the rates they run at
+        validate_control(sc.control, h=h, steps_per_frame=sc.rates.steps_per_frame, prefix="control")
+    except ValueError as e:
+        raise ScenarioError(str(e)) from None
+    steps = sc.duration_s / h
+    if abs(steps - round(steps)) > 1e-6 * max(1.0, steps) or round(steps) < 1:
+        raise ScenarioError(f"duration_s = {sc.duration_s!r}: expected a whole number of steps of "
+                            f"rates.h_s = {h!r} (duration_s / h_s = {steps!r})")
+    est_case = sc.control.estimator.disturbance_case
+    if est_case not in DISTURBANCE_CASES:  # the estimator's model is fitted to a built-in case's PSD
+        raise ScenarioError(f"control.estimator.disturbance_case = {est_case!r}: expected one of "
+                            f"{', '.join(map(repr, DISTURBANCE_CASES))}")
+    for key, cases in (("disturbance.case", DISTURBANCE_CASES), ("scintillation.case", SCINTILLATION_CASES)):
+        table = getattr(sc, key.split(".")[0])
+        if table.case in cases:
+            continue
+        table.case = str(_existing_file(key, table.case, base, f"one of {', '.join(cases)} or an existing file"))
+    if sc.detector.background_file:
+        sc.detector.background_file = str(_existing_file("detector.background_file", sc.detector.background_file,
+                                                         base, "an existing file"))
+
+
+def _existing_file(key: str, name: str, base: Path, expected: str) -> Path:
+    path = Path(name) if Path(name).is_absolute() else base / name
+    if not path.is_file():
+        raise ScenarioError(f"{key} = {name!r}: expected {expected} (looked for {path})")
+    return path
+
+
+def scenario_from_dict(data: dict, source: str = "<dict>") -> Scenario:
+    """Build and check a :class:`Scenario` from a parsed TOML document.
+
+    Raises
+    ------
+    ScenarioError
+        Naming ``source``, the key path, the value and what was expected.
+    """
+    try:
+        sc = build(Scenario, data, "")
+        sc.source = source
+        _check_consistency(sc, _base_folder(source))
+    except (ScenarioError, SchemaError) as e:
+        raise ScenarioError(f"{source}: {e}") from None
+    return sc
+
+
+def load_scenario(name_or_path: str | Path) -> Scenario:
+    """Load a built-in scenario by name, or a TOML file by path, and check every value.
+
+    Parameters
+    ----------
+    name_or_path : str or Path
+        A built-in name (``pysim scenarios`` lists them) or a path to a ``.toml`` file.
+
+    Raises
+    ------
+    ScenarioError
+        The file is missing or unreadable, is not valid TOML, or has an unknown key, a wrong type or an
+        out-of-range value; the message names the file and the key.
+    """
+    text = str(name_or_path)
+    path = Path(text)
+    if not (path.suffix == ".toml" or path.is_file() or "/" in text or "\\" in text):
+        path = builtin_path(text)
+    try:
+        raw = path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({e.strerror or e})") from None
+    try:
+        data = tomllib.loads(raw.decode("utf-8"))
+    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
+        raise ScenarioError(f"{path}: not a valid TOML file ({e})") from None
+    return scenario_from_dict(data, str(path))
+
+
+def with_overrides(sc: Scenario, seed: int | None = None, duration: float | None = None) -> Scenario:
+    """A checked copy of ``sc`` with the seed and/or duration replaced (``--seed``, ``--duration``)."""
+    data = to_dict(sc)
+    where = {}
+    if seed is not None:
+        data["seed"] = seed
+        where["seed"] = "--seed"
+    if duration is not None:
+        data["duration_s"] = duration
+        where["duration_s"] = "--duration"
+    try:
+        return checked(sc, data)
+    except ScenarioError as e:
+        msg = str(e)
+        for key, opt in where.items():
+            if msg.startswith(key):
+                msg = f"{opt} ({msg})"
+        raise ScenarioError(msg) from None
+
+
+def checked(sc: Scenario, data: dict[str, Any] | None = None) -> Scenario:
+    """A checked copy of ``sc`` (or of ``data``, its values as a dict): what a run is made from, so
+    that a :class:`Scenario` edited in code is held to the same rules as a file."""
+    try:
+        out = build(Scenario, to_dict(sc) if data is None else data, "")
+        out.source = sc.source
+        _check_consistency(out, _base_folder(sc.source))
+    except SchemaError as e:
+        raise ScenarioError(str(e)) from None
+    return out

@@ -1,0 +1,241 @@
+"""The tables of a scenario file: one dataclass per table, every key made by :func:`pysim.schema.param`.
+
+A scenario file has a few top-level keys and one table per part of the simulation::
+
+    name = "paper"
+    description = "..."
+    duration_s = 60.0
+    seed = 1
+    stop_at_mode3 = false
+
+    [rates]           communication step and detector frame
+    [disturbance]     basebody motion case and scale (pysim.environment.disturbance)
+    [scintillation]   uplink scintillation case and turbulence (pysim.environment.scintillation)
+    [link]            beacon link budget (pysim.environment.LinkBudget)
+    [plant]           TransceiverPlant.fmu parameters
+    [detector]        PhotonCountingDetector.fmu parameters and the downlink flux
+    [processing]      detector processing (pysim.control.ProcessingConfig)
+    [control.*]       the flight software's ControlConfig (pysim.control, docs/control.md)
+    [initial_error]   pointing error of the star-tracker placement
+    [analysis]        settling time and PSD settings of the summary
+    [requirements]    the pointing requirements
+
+docs/master.md lists every key with its unit, range, default and meaning (generated from these classes).
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from ..control import ControlConfig
+from ..environment import LinkBudget
+from ..environment.scintillation import HV57_WIND_M_S
+from ..schema import param, to_dict
+
+@dataclass
+class Rates:
+    """[rates] communication step and detector integration (docs/master.md: the rates)."""
+
+    h_s: float = param(1e-3, "communication step h", "s", lo=1e-6, hi=0.1)
+    steps_per_frame: int = param(10, "steps per detector integration (T_int = steps_per_frame h)",
+                                 lo=1, hi=10000)
+
+
+@dataclass
+class DisturbanceConfig:
+    """[disturbance] basebody attitude motion (paper 2.3)."""
+
+    case: str = param("mro-orbit-highrate", "pysim.environment.disturbance case or attitude file "
+                      "(relative to the scenario file)")
+    scale: float = param(1.0, "factor on the attitude motion, for trade studies", lo=0.0, hi=1e3)
+
+
+@dataclass
+class ScintillationConfig:
+    """[scintillation] uplink irradiance case and turbulence options (paper 2.4)."""
+
+    case: str = param("8beam-20urad", "pysim.environment.scintillation case or data file "
+                      "(relative to the scenario file)")
+    wind_speed_m_s: float = param(HV57_WIND_M_S, "transverse wind speed of the frozen-flow turbulence "
+                                  "(default the Hufnagel-Valley 5/7 rms wind)", "m/s", lo=0.0, lo_open=True,
+                                  hi=1e3)
+    zenith_deg: float = param(70.0, "zenith angle of the ground station (paper 2.4: 70 deg)", "deg",
+                              lo=0.0, hi=89.0)
+    distribution: str = param("gamma-gamma", "irradiance distribution of one beam",
+                              choices=("gamma-gamma", "lognormal"))
+    n_beams: int = param(1, "data files only: beams whose total power multiplies the file's "
+                         "per-watt irradiance", lo=1, hi=1000)
+
+
+_LB = LinkBudget()
+
+
+@dataclass
+class LinkConfig:
+    """[link] beacon link budget: irradiance (W/m^2 per W) to photons/s at the detector
+    (pysim.environment.LinkBudget; sources in docs/environment.md)."""
+
+    wavelength_m: float = param(_LB.wavelength_m, "beacon wavelength", "m", lo=1e-7, hi=1e-4)
+    power_per_beam_w: float = param(_LB.power_per_beam_w, "transmitted power of each beam", "W",
+                                    lo=0.0, lo_open=True, hi=1e6)
+    range_m: float = param(_LB.range_m, "Earth-spacecraft range (paper 2.4: 2.4 AU)", "m",
+                           lo=1e3, hi=1e14)
+    rx_aperture_diameter_m: float = param(_LB.rx_aperture_diameter_m, "flight receive aperture", "m",
+                                          lo=0.0, lo_open=True, hi=100.0)
+    rx_optics_transmission: float = param(_LB.rx_optics_transmission, "receive optics throughput",
+                                          lo=0.0, lo_open=True, hi=1.0)
+    detector_efficiency: float = param(_LB.detector_efficiency, "photon-detection efficiency",
+                                       lo=0.0, lo_open=True, hi=1.0)
+    zenith_transmission: float = param(_LB.zenith_transmission, "clear-sky transmission at zenith",
+                                       lo=0.0, lo_open=True, hi=1.0)
+
+
+@dataclass
+class PlantConfig:
+    """[plant] TransceiverPlant.fmu parameters."""
+
+    lvdt_noise_density: float = param(1e-9, "LVDT white noise density (lvdt.noise_density)", "m/sqrt(Hz)",
+                                      lo=0.0, hi=1e-3)
+
+
+@dataclass
+class DetectorConfig:
+    """[detector] PhotonCountingDetector.fmu parameters (docs/detector.md) and the downlink beam flux."""
+
+    slot_time_s: float = param(1e-6, "command-channel slot T_s (slot_time); 4 slots per square-wave period",
+                               "s", lo=0.0, lo_open=True, hi=1e-2)
+    counter_offset: float = param(0.0, "up-down counter offset E as a fraction of a slot (counter_offset)",
+                                  lo=0.0, hi=1.0, hi_open=True)
+    background_flux: float = param(1e4, "uniform background per pixel (background.flux)",
+                                   "photons/s/pixel", lo=0.0, hi=1e12)
+    background_file: str = param("", "non-uniform background map added to the uniform one "
+                                 "(background.file, relative to the scenario file); \"\" for none")
+    uplink_sigma_px: float = param(0.3, "Gaussian uplink spot width (uplink.sigma)", "px",
+                                   lo=0.0, lo_open=True, hi=64.0)
+    downlink_sigma_px: float = param(0.3, "Gaussian downlink spot width (downlink.sigma)", "px",
+                                     lo=0.0, lo_open=True, hi=64.0)
+    earth_diameter_px: float = param(4.0, "Earth disc diameter (earth.diameter)", "px", lo=0.0, hi=128.0)
+    earth_flux: float = param(5e4, "Earth brightness per fully lit pixel (earth.flux)", "photons/s/pixel",
+                              lo=0.0, hi=1e12)
+    earth_phase: float = param(1.0, "Earth phase: 1 full, 0.5 half, smaller crescent (earth.phase)",
+                               lo=0.0, hi=1.0)
+    earth_offset_px: list[float] = param([1.4142135623730951, 1.4142135623730951],
+                                         "Earth centre minus uplink spot (earth.offset): half a diameter, "
+                                         "the beacon on the Earth's north-west limb", "px", length=2,
+                                         lo=-1e3, hi=1e3)
+    earth_bright_limb_angle: float = param(-2.356194490192345, "direction of the lit limb from the Earth "
+                                           "centre (earth.bright_limb_angle)", "rad", lo=-7.0, hi=7.0)
+    downlink_flux: float = param(1e7, "downlink beam flux on the array while the laser is on "
+                                 "(downlink.flux)", "photons/s", lo=0.0, hi=1e15)
+
+
+@dataclass
+class ProcessingConfig:
+    """[processing] the detector processing (pysim._core.processing.Config, docs/processing.md).
+
+    The multi-frame AND of section 3.1 is the mode commander's (``control.commander.and_samples``):
+    the processing itself runs with ``and_samples = 1`` so that the AND is applied once.
+    """
+
+    statistic: str = param("square-law", "per-pixel statistic W: U^2 + V^2 or U^2 + V^2 - 2 S (sec. 2.5)",
+                           choices=("square-law", "background-robust"))
+    threshold: str = param("chi-square", "eq. 22 threshold: the paper's Gaussian approximation, the "
+                           "chi-square it approximates, or the exact Poisson distribution",
+                           choices=("gaussian", "chi-square", "exact-poisson"))
+    pfa: float = param(1e-4, "design false-alarm probability per window and frame", lo=0.0, lo_open=True,
+                       hi=0.5)
+    min_threshold: float = param(1.0, "floor of the threshold gamma", "counts^2", lo=0.0, hi=1e12)
+    schmitt: bool = param(False, "Schmitt trigger on the detection statistic (sec. 3.1 option)")
+    schmitt_release_pfa: float = param(0.5, "the Schmitt trigger releases below the threshold of this PFA",
+                                       lo=0.0, lo_open=True, hi=1.0)
+    mode2_size: int = param(3, "odd n: mode 2 uses an n x n array of windows (sec. 3.4: 3)", lo=1, hi=7)
+    mode2_weighting: str = param("z", "eq. 33 weights: Z(k) (pooled centroid) or equal",
+                                 choices=("z", "equal"))
+    track_window: int = param(4, "mode 3 uplink window side, 4 or 2 (sec. 5 future work)", "px",
+                              choices=(2, 4))
+    mode3_background_windows: int = param(0, "spare mode 1 windows read in mode 3 for the background",
+                                          lo=0, hi=62)
+    background_mode: str = param("global", "background estimate for the thresholds: one global, or "
+                                 "per window", choices=("global", "local"))
+    background_init: float = param(-1.0, "initial background estimate; < 0: from the first frame",
+                                   "counts/pixel/frame", lo=-1.0, hi=1e12)
+    background_gain: float = param(1.0, "per-frame smoothing gain of the background estimate",
+                                   lo=0.0, lo_open=True, hi=1.0)
+    downlink_subtract_background: bool = param(False, "subtract the background from S in the downlink "
+                                               "centroid (paper: plain S)")
+    downlink_detect_sigma: float = param(5.0, "downlink valid when its window's excess S exceeds this many "
+                                         "Poisson sigmas of the background", lo=0.0, hi=1e3)
+    centroid_statistic: str = param("detection", "mode 3 uplink centroid statistic: the detection statistic "
+                                    "W, or the linear statistic on the tracked beacon phase once locked (sec. 5 "
+                                    "future work; use with track_window = 2, docs/processing.md)",
+                                    choices=("detection", "phase-locked"))
+    phase_loop_order: int = param(2, "order of the beacon-phase tracking loop (2 also follows a clock-rate "
+                                  "offset)", choices=(1, 2))
+    phase_loop_bandwidth: float = param(1.0, "one-sided noise bandwidth of the phase tracker", "Hz", lo=0.0,
+                                        lo_open=True, hi=5.0)
+    phase_lock_max_error: float = param(0.1, "lock when the predicted phase-error std is below this", "slots",
+                                        lo=0.0, lo_open=True, hi=1.0)
+    phase_hold_frames: int = param(100, "frames without a flagged window before the phase tracker restarts",
+                                   "frames", lo=1, hi=1000000)
+    phase_min_snr: float = param(1.0, "a locked frame keeps W unless its window's sum of the linear statistic "
+                                 "exceeds this many sigmas", lo=0.0, hi=1e6)
+
+
+@dataclass
+class InitialErrorConfig:
+    """[initial_error] uplink pointing error left by the star-tracker placement (paper 3.4)."""
+
+    sigma_px: float = param(75.0, "1-sigma per axis of the random part (120 arcsec star tracker = 75 px)",
+                            "px", lo=0.0, hi=1e4)
+    offset_px: list[float] = param([0.0, 0.0], "fixed part, added to the random draw", "px", length=2,
+                                   lo=-1e4, hi=1e4)
+
+
+@dataclass
+class AnalysisConfig:
+    """[analysis] how the summary is computed."""
+
+    settle_s: float = param(5.0, "settling time after entering mode 3 before the jitter statistics",
+                            "s", lo=0.0, hi=1e6)
+    psd_nperseg: int = param(256, "Welch segment length of the centroid-noise PSD (frames)", lo=16,
+                             hi=1 << 20)
+
+
+@dataclass
+class RequirementsConfig:
+    """[requirements] pointing requirements, 1 sigma per axis (paper section 4)."""
+
+    uplink_jitter_urad: float = param(2.0, "uplink jitter limit", "urad", lo=0.0, lo_open=True, hi=1e6)
+    downlink_inertial_jitter_urad: float = param(0.9, "inertial downlink jitter limit", "urad",
+                                                 lo=0.0, lo_open=True, hi=1e6)
+
+
+@dataclass
+class Scenario:
+    """Every parameter of a closed-loop run. Built from TOML by :func:`load_scenario`."""
+
+    name: str = param("unnamed", "scenario name, recorded in summary.json")
+    description: str = param("", "one line for `pysim scenarios`")
+    duration_s: float = param(60.0, "simulated time", "s", lo=0.0, lo_open=True, hi=1e6)
+    seed: int = param(1, "master seed; every random stream is derived from it", lo=0, hi=2**63 - 1)
+    stop_at_mode3: bool = param(False, "end the run when mode 3 is first reached (acquisition studies)")
+    rates: Rates = field(default_factory=Rates)
+    disturbance: DisturbanceConfig = field(default_factory=DisturbanceConfig)
+    scintillation: ScintillationConfig = field(default_factory=ScintillationConfig)
+    link: LinkConfig = field(default_factory=LinkConfig)
+    plant: PlantConfig = field(default_factory=PlantConfig)
+    detector: DetectorConfig = field(default_factory=DetectorConfig)
+    processing: ProcessingConfig = field(default_factory=ProcessingConfig)
+    initial_error: InitialErrorConfig = field(default_factory=InitialErrorConfig)
+    analysis: AnalysisConfig = field(default_factory=AnalysisConfig)
+    requirements: RequirementsConfig = field(default_factory=RequirementsConfig)
+    control: ControlConfig = field(default_factory=ControlConfig)
+    source: str = field(default="<defaults>", metadata=dict(internal=True))  #: file it came from
+
+    @property
+    def n_steps(self) -> int:
+        """Number of communication steps, ``duration_s / h_s`` (checked to be an integer on load)."""
+        return int(round(self.duration_s / self.rates.h_s))
+
+    def link_budget(self) -> LinkBudget:
+        """The [link] table as :class:`pysim.environment.LinkBudget`."""
+        return LinkBudget(**to_dict(self.link))
