@@ -142,7 +142,7 @@ def _run(args: argparse.Namespace) -> int:
 def _validate(duration: float) -> int:
     import fmpy.validation
 
-    from . import FMU_NAMES, fmu_path
+    from .artifacts import FMU_NAMES, fmu_path
 
     ok = True
     for name in FMU_NAMES:

@@ -9,7 +9,7 @@ import sys
 
 import fmpy
 
-from . import FMU_NAMES, fmu_path
+from .artifacts import FMU_NAMES, fmu_path
 
 HEADER = """# FMU variable tables
 

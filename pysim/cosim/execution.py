@@ -10,6 +10,7 @@ import time
 from pathlib import Path
 from typing import Callable, Sequence
 
+from ..artifacts import fmu_path
 from ..control import FlightSoftware
 from ..control.processing import DetectorProcessing
 from ..results import Result, summarize
@@ -45,8 +46,6 @@ class CoSimulation:
     """
 
     def __init__(self, plant_fmu: str | Path | None = None, detector_fmu: str | Path | None = None):
-        from .. import fmu_path
-
         self.plant = FmuSlave(plant_fmu or fmu_path("TransceiverPlant"), "plant")
         try:
             self.detector = FmuSlave(detector_fmu or fmu_path("PhotonCountingDetector"), "detector")

@@ -7,7 +7,7 @@ status raises :class:`FmuError` with the messages the instance logged, which are
 (never mixed between instances running in parallel threads).
 
 Variables are named by their base name everywhere (``"uplink.direction"``, ``"U"``): in FMI 2 an array
-is the scalars ``base[1]..base[n]``, in FMI 3 one array variable; :meth:`FmuSlave.refs` hides the
+is the scalars ``base[1]..base[n]``, in FMI 3 one array variable; :meth:`FmuSlave.expand` hides the
 difference.
 """
 from __future__ import annotations
@@ -150,9 +150,13 @@ class FmuSlave:
         Instance name given to the FMU (it appears in its log messages).
     logging_on : bool
         Ask the FMU for debug logging.
+    unzip_dir : path-like, optional
+        A folder the FMU is already extracted into (kept); default: extract into a temporary folder,
+        deleted by :meth:`close`.
     """
 
-    def __init__(self, path: str | Path, instance_name: str, logging_on: bool = False):
+    def __init__(self, path: str | Path, instance_name: str, logging_on: bool = False,
+                 unzip_dir: str | Path | None = None):
         import fmpy
 
         self.path = Path(path)
@@ -162,8 +166,12 @@ class FmuSlave:
             raise ValueError(f"{self.path}: not a co-simulation FMU")
         self.version = 2 if self.md.fmiVersion.startswith("2") else 3
         self.variables = {v.name: v for v in self.md.modelVariables}
-        self.unzip_dir = Path(fmpy.extract(str(self.path)))
-        self._finalizer = weakref.finalize(self, shutil.rmtree, self.unzip_dir, True)
+        if unzip_dir is None:
+            self.unzip_dir = Path(fmpy.extract(str(self.path)))
+            self._finalizer = weakref.finalize(self, shutil.rmtree, self.unzip_dir, True)
+        else:
+            self.unzip_dir = Path(unzip_dir)
+            self._finalizer = weakref.finalize(self, lambda: None)
         self.log: list[tuple[int, str]] = []
         self.time = 0.0  #: [s] the time reached (set by start, advanced by do_step)
         self.used = False
@@ -234,6 +242,10 @@ class FmuSlave:
                            + " in modelDescription.xml")
         return names
 
+    def value_references(self, name: str) -> list[int]:
+        """The value references that hold variable ``name`` (one per FMI 2 scalar or FMI 3 array)."""
+        return [self.variables[n].valueReference for n in self.expand(name)]
+
     def size(self, name: str) -> int:
         """Number of values of one model variable (1 for a scalar, the product of an FMI 3 array's
         dimensions)."""
@@ -303,11 +315,11 @@ class FmuSlave:
     # -- lifecycle ---------------------------------------------------------------------------------
     def start(self, t0: float, parameters: dict[str, Any] | None = None) -> None:
         """Reset if used before, set parameters and enter initialization mode at ``t0`` (then set the
-        initial inputs and call :meth:`end_init`)."""
-        self.log.clear()
+        initial inputs and call :meth:`end_init`); a reset clears the log of the previous run."""
         if self.version == 2:
             _claim_logger_proxy()
         if self.used:
+            self.log.clear()
             self.call("fmi2Reset" if self.version == 2 else "fmi3Reset")
         self.used = True
         self.time = float(t0)
@@ -355,7 +367,7 @@ class FmuSlave:
                        self.log_text())
 
     def log_text(self) -> str:
-        """The instance's warning and error messages since :meth:`start`, one per line."""
+        """The instance's warning and error messages of this run, one per line."""
         return "\n".join(f"  [{_status_name(s)}] {m}" for s, m in self.log if s > 0)
 
     def close(self) -> None:

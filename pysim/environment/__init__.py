@@ -1,6 +1,6 @@
 """Environment models: basebody disturbance, uplink scintillation and the beacon link budget.
 
-Paper sections 2.3 and 2.4; the public names are a contract (shared/ICD.md):
+Paper sections 2.3 and 2.4; the public names are a contract (docs/interfaces.md):
 ``disturbance(case, duration_s, seed)`` and ``scintillation(case, duration_s, seed)``
 return xarray Datasets.  See docs/environment.md for the models and their numbers.
 """

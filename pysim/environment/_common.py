@@ -43,7 +43,7 @@ def check_duration(duration_s: object) -> float:
 
 
 def sample_count(duration_s: float, fs: float) -> int:
-    """Samples at ``t_k = k / fs`` for ``0 <= t_k <= duration_s`` (integer steps, ICD.md)."""
+    """Samples at ``t_k = k / fs`` for ``0 <= t_k <= duration_s`` (integer steps, docs/interfaces.md)."""
     return int(math.floor(duration_s * fs + 1e-9)) + 1
 
 

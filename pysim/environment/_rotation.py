@@ -1,6 +1,6 @@
 """Attitude kinematics shared by the disturbance models and the attitude-file reader.
 
-Conventions (shared/ICD.md): quaternions are ``[x, y, z, w]``, scalar last, and
+Conventions (docs/interfaces.md): quaternions are ``[x, y, z, w]``, scalar last, and
 passive: ``q_A2B`` gives ``v_B = C(q_A2B) v_A`` (paper eq. 6).  A rotation
 vector ``theta`` (rad) describes frame B turned by ``|theta|`` about
 ``theta/|theta|`` from frame A, so ``C = exp(-[theta x])``.

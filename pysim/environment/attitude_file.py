@@ -93,7 +93,7 @@ def _pick(columns: dict[str, np.ndarray], path: Path, unit: str):
 
 def read_attitude_file(path: str | os.PathLike, *, duration_s: float | None = None,
                        smoothing_hz: float | None = None, scale: float = 1.0):
-    """Read a user attitude file into the ICD disturbance dataset.
+    """Read a user attitude file into the disturbance dataset (docs/interfaces.md).
 
     Parameters
     ----------

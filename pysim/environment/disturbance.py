@@ -131,7 +131,7 @@ def _bank_section(f0: float, gain: float) -> Section:
 
 
 #: MLCD jitter-requirement PSD per axis, (frequency Hz, rad^2/Hz), log-log
-#: interpolated.  The real requirement is not public (DESIGN.md); this one is an
+#: interpolated.  The real requirement is not public (docs/environment.md); this one is an
 #: assumption with the paper's properties: 57 % of the power in 0.01-0.03 Hz, an
 #: RMS of 187 urad (about the focal-plane diameter peak to peak), and a 1e-13
 #: rad^2/Hz high-frequency allocation (2.6 urad RMS above 1 Hz) for the isolator.
@@ -238,7 +238,7 @@ def _case(name: str) -> DisturbanceCase:
     raise KeyError(name)
 
 
-#: Names of the built-in disturbance cases (ICD.md).
+#: Names of the built-in disturbance cases (docs/interfaces.md).
 CASES = ("mro-orbit", "mro-orbit-highrate", "mro-cruise", "mlcd")
 
 
@@ -319,7 +319,7 @@ def _check_scale(scale: object) -> float:
 def disturbance(case: str | os.PathLike, duration_s: float, seed=None, *, scale: float = 1.0,
                 events: bool | None = None, sample_rate_hz: float | None = None,
                 smoothing_hz: float | None = None):
-    """Basebody attitude, rate and acceleration for a disturbance case (ICD.md).
+    """Basebody attitude, rate and acceleration for a disturbance case (docs/interfaces.md).
 
     Parameters
     ----------

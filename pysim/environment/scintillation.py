@@ -58,7 +58,7 @@ __all__ = [
 #: Output rate of the scintillation data, 1000 Hz (paper section 2.4).
 SAMPLE_RATE_HZ = 1000.0
 
-#: case name -> (number of beams, 1/e^2 half-angle divergence rad, pointing offset rad) (ICD.md, section 2.4).
+#: case name -> (number of beams, 1/e^2 half-angle divergence rad, pointing offset rad) (docs/interfaces.md, paper section 2.4).
 CASES = {
     "1beam-20urad": (1, 20e-6, 0.0),
     "8beam-20urad": (8, 20e-6, 0.0),
@@ -181,7 +181,7 @@ def _check_positive(name: str, value: object) -> float:
 def scintillation(case: str | os.PathLike, duration_s: float, seed=None, *, link: LinkBudget | None = None,
                   wind_speed_m_s: float = HV57_WIND_M_S, zenith_deg: float = 70.0,
                   index: float | None = None, distribution: str = "gamma-gamma", n_beams: int | None = None):
-    """Uplink irradiance and photon flux at 1000 Hz for a scintillation case (ICD.md).
+    """Uplink irradiance and photon flux at 1000 Hz for a scintillation case (docs/interfaces.md).
 
     Parameters
     ----------

@@ -13,6 +13,7 @@ from fmu_support import Driver
 
 import pysim
 from pysim import _core
+from pysim.cosim import FmuError
 
 det = _core.detector
 H = 1e-3
@@ -111,7 +112,7 @@ def test_readout_order_and_window_switch_off(make_detector):
     frame, c = d.read()
     S = c[2]
     assert frame == 1
-    assert np.argmax(S) == 16 * 12 + 4 * 2 + 1  # ICD index 16 (k-1) + 4 i + j (+1 in FMI names)
+    assert np.argmax(S) == 16 * 12 + 4 * 2 + 1  # interface index 16 (k-1) + 4 i + j (+1 in FMI names)
     assert S[16 * 50] == S[16 * 12 + 9] and c[0][16 * 50] == c[0][16 * 12 + 9]  # the pixel's own counts
     off = np.ones(1024, bool)
     off[16 * 12:16 * 13] = off[16 * 50:16 * 51] = False
@@ -205,9 +206,10 @@ def test_saved_state_mid_frame_replays_and_serializes(make_detector):
     d.fmu.freeFMUstate(state)
 
 
-def expect_error(action, messages, *needles):
-    """action() must raise; messages() (the log so far) must then contain every needle."""
-    with pytest.raises(FMICallException):
+def expect_error(action, messages, *needles, error=FmuError):
+    """action() must raise ``error`` (FmuError from the test drivers' own calls, fmpy's FMICallException from
+    fmpy's); messages() (the log so far) must then contain every needle."""
+    with pytest.raises(error):
         action()
     text = "\n".join(messages())
     for n in needles:
@@ -238,7 +240,7 @@ def test_out_of_range_sets_are_rejected_with_a_message(make_detector):
         d = make_detector({}, name=f"d{i}")  # an error leaves the instance in Error state: a fresh one each
         vr = [d.vr[name]]
         setter = d.fmu.setInteger if isinstance(value, int) else d.fmu.setReal
-        expect_error(lambda: setter(vr, [value]), lambda: d.messages, needle)
+        expect_error(lambda: setter(vr, [value]), lambda: d.messages, needle, error=FMICallException)
 
 
 def test_window_partly_outside_fails_the_step_with_a_message(make_detector, mode1):

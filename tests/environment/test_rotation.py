@@ -1,4 +1,4 @@
-"""Quaternion conventions and kinematics of pysim.environment._rotation (ICD.md conventions)."""
+"""Quaternion conventions and kinematics of pysim.environment._rotation (docs/interfaces.md conventions)."""
 
 import numpy as np
 

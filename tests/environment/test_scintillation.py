@@ -40,7 +40,7 @@ def test_one_beam_index_is_near_the_published_0_56():
     si = scintillation_index(1064e-9, 70.0)
     alpha, beta = gamma_gamma_parameters(rytov_variance(1064e-9, 70.0))
     assert si == pytest.approx((1 + 1 / alpha) * (1 + 1 / beta) - 1)
-    assert si == pytest.approx(0.56, abs=0.03)  # DESIGN.md: about 0.56 at 70 deg, 1064 nm, HV 5/7
+    assert si == pytest.approx(0.56, abs=0.03)  # docs/environment.md: about 0.56 at 70 deg, 1064 nm, HV 5/7
     ds = scintillation("1beam-20urad", 1.0, 0)
     assert ds.attrs["scintillation_index"] == pytest.approx(si)  # the target used is the computed one
 
@@ -156,6 +156,6 @@ def test_user_irradiance_file(tmp_path):
 
 def test_point_ahead():
     assert point_ahead_angle(299792458.0 / 2) == pytest.approx(1.0)
-    # Mars at 2.4 AU: about 340 urad; near conjunction (2.52 AU) the DESIGN.md ~360 urad.
+    # Mars at 2.4 AU: about 340 urad; near conjunction (2.52 AU) the ~360 urad of docs/environment.md.
     assert mars_point_ahead_angle(2.4) == pytest.approx(340e-6, rel=0.02)
     assert mars_point_ahead_angle(2.52) == pytest.approx(360e-6, rel=0.02)

@@ -15,7 +15,7 @@ from fmpy.validation import validate_fmu
 import pysim
 from fmu_support import glue_test_fmu, product_fmus
 
-# Runtime libraries a self-contained FMU binary may need (ICD.md: Artifacts).
+# Runtime libraries a self-contained FMU binary may need (docs/interfaces.md: Artifacts).
 ALLOWED_NEEDED = {"libc.so.6", "libm.so.6", "libdl.so.2", "libpthread.so.0", "ld-linux-x86-64.so.2"}
 H = 0.001
 STEPS = 60
@@ -144,14 +144,14 @@ def test_libcosim_matches_fmpy(get_path, make_driver):
     names = d.output_names()
     vrs = []
     for n in names:
-        vrs += d._refs(n)[0]
+        vrs += d.value_references(n)
     execution = CosimExecution.from_step_size(step_size=int(round(H * 1e9)))
     slaves = [execution.add_local_slave(CosimLocalSlave(fmu_path=str(path), instance_name=f"s{i}")) for i in range(2)]
     for name, values in EXCITATION[d.md.modelName].items():
-        refs, typ, _ = d._refs(name)
+        refs, kind = d.value_references(name), d.kind(name)
         for vr, value in zip(refs, np.atleast_1d(values).tolist()):
             for s in slaves:
-                if typ in ("Integer", "Int32"):
+                if kind == "int":
                     assert execution.integer_initial_value(slave_index=s, variable_reference=vr, value=int(value))
                 else:
                     assert execution.real_initial_value(slave_index=s, variable_reference=vr, value=float(value))

@@ -10,6 +10,8 @@ import pytest
 from fmpy.fmi1 import FMICallException
 from fmpy.validation import validate_fmu
 
+from pysim.cosim import FmuError
+
 
 H = 0.01
 
@@ -124,15 +126,15 @@ def test_bad_calls_return_errors_with_messages(version, make_driver, glue_fmu):
         f.doStep(currentCommunicationPoint=0.0, communicationStepSize=H)
     assert any("must not be called" in m for _, m in d.messages)
     f.reset()
-    with pytest.raises(FMICallException):  # non-finite input
+    with pytest.raises(FmuError):  # non-finite input
         d.set("u", [np.nan, 0.0])
     assert any("expected a finite number" in m for _, m in d.messages)
     f.reset()
-    with pytest.raises(FMICallException):  # outside the declared range
+    with pytest.raises(FmuError):  # outside the declared range
         d.set("zeta", 20.0)
     assert any("expected a value in [0, 10]" in m for _, m in d.messages)
     f.reset()
-    with pytest.raises(FMICallException):  # an output
+    with pytest.raises(FmuError):  # an output
         d.set("x", 1.0)
     f.reset()
     with pytest.raises(FMICallException):  # an unknown value reference
@@ -140,7 +142,7 @@ def test_bad_calls_return_errors_with_messages(version, make_driver, glue_fmu):
     assert any("unknown value reference 99999" in m for _, m in d.messages)
     f.reset()
     d.set("zeta", 1.5)  # accepted by the range, refused by the model at initialization
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.initialize()
     assert any("zeta = 1.5, expected < 1" in m for _, m in d.messages)
     f.reset()

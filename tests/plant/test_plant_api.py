@@ -20,7 +20,7 @@ def _inputs(tr, **kw):
 
 
 def test_reference_outputs(tr):
-    """Identity attitudes, plant at rest: spots at (64, 64) and (90, 90) (ICD), zero pose and sensors."""
+    """Identity attitudes, plant at rest: spots at (64, 64) and (90, 90) (docs/interfaces.md), zero pose and sensors."""
     plant = tr.Plant()
     y = plant.initialize(0.0, tr.PlantInputs())
     assert (y.uplink_x, y.uplink_y) == (64.0, 64.0)

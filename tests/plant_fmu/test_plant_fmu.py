@@ -1,4 +1,4 @@
-"""TransceiverPlant through its FMU interface: ICD outputs, errors as statuses with messages, seeds."""
+"""TransceiverPlant through its FMU interface: interface outputs, errors as statuses with messages, seeds."""
 from __future__ import annotations
 
 import numpy as np
@@ -6,6 +6,7 @@ import pytest
 from fmpy.fmi1 import FMICallException
 
 import pysim
+from pysim.cosim import FmuError
 
 H = 1e-3
 
@@ -64,7 +65,7 @@ def test_quaternion_far_from_unit_is_an_error(make_driver):
     d.set("basebody.q", [0, 0, 0, 1 + 1e-8])  # nearly unit: normalised
     d.step(H)
     d.set("basebody.q", [0, 0, 0.1, 1.0])  # norm 1.005
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.step(H)
     assert any("quaternion" in m.lower() for _, m in d.messages), d.messages
 
@@ -72,7 +73,7 @@ def test_quaternion_far_from_unit_is_an_error(make_driver):
 def test_non_finite_input_is_refused(make_driver):
     d = plant(make_driver)
     d.initialize()
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.set("voicecoil.f", [np.inf, 0, 0, 0, 0, 0])
     assert any("voicecoil.f[1]" in m and "finite" in m for _, m in d.messages)
 
@@ -82,19 +83,19 @@ def test_bad_description_file_is_an_error(make_driver, tmp_path):
     bad.write_text("body = platform inb = nowhere joint = free\n")
     d = plant(make_driver)
     d.set("description.file", str(bad))
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.initialize()
     assert any(str(bad) in m for _, m in d.messages), d.messages
     missing = plant(make_driver)
     missing.set("description.file", str(tmp_path / "missing.sys"))
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         missing.initialize()
     assert any("missing.sys" in m for _, m in missing.messages)
 
 
 def test_negative_noise_density_is_refused(make_driver):
     d = plant(make_driver)
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.set("lvdt.noise_density", -1e-9)
     assert any("lvdt.noise_density" in m for _, m in d.messages)
 
@@ -106,9 +107,9 @@ def test_cvode_failure_is_an_error_status_with_cvode_message(make_driver, versio
     d = plant(make_driver, version, **{"cvode.max_steps": 1})
     d.set("voicecoil.f", [1e-2, -2e-2, 5e-3, 1e-2, 0.0, -1e-2])
     d.initialize()
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.step(H)
     text = " ".join(m for _, m in d.messages)
     assert "CV" in text and "step [0, 0.001] s" in text, d.messages
-    with pytest.raises(FMICallException):
+    with pytest.raises(FmuError):
         d.step(H)

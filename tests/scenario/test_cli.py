@@ -1,4 +1,4 @@
-"""Command-line argument handling and exit codes that need no simulation (ICD.md: 0 / 1 / 2)."""
+"""Command-line argument handling and exit codes that need no simulation (docs/interfaces.md: 0 / 1 / 2)."""
 from __future__ import annotations
 
 import pytest

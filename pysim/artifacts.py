@@ -1,0 +1,43 @@
+"""The built artifacts installed with the package: the FMUs (docs/interfaces.md: Artifacts)."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+__all__ = ["FMU_NAMES", "fmu_path", "package_folders"]
+
+
+def package_folders() -> list[Path]:
+    """Where the package's built files are: its own folder, and ``<PYSIM_BUILD_DIR>/python/pysim`` for a
+    plain CMake build used beside the source tree."""
+    folders = [Path(__file__).resolve().parent]
+    build = os.environ.get("PYSIM_BUILD_DIR")
+    if build:
+        folders.append(Path(build) / "python" / "pysim")
+    return folders
+
+
+FMU_NAMES = ("TransceiverPlant", "PhotonCountingDetector")
+
+
+def fmu_path(name: str, fmi_version: int = 2) -> Path:
+    """Return the path of an installed FMU.
+
+    Parameters
+    ----------
+    name : str
+        ``"TransceiverPlant"`` or ``"PhotonCountingDetector"``.
+    fmi_version : int
+        2 for the FMI 2.0 build, 3 for the FMI 3.0 build.
+    """
+    if name not in FMU_NAMES:
+        raise ValueError(f"fmu_path: name={name!r}, expected one of {FMU_NAMES}")
+    if fmi_version not in (2, 3):
+        raise ValueError(f"fmu_path: fmi_version={fmi_version!r}, expected 2 or 3")
+    filename = f"{name}.fmu" if fmi_version == 2 else f"{name}-fmi3.fmu"
+    folders = package_folders()
+    for folder in folders:
+        candidate = folder / "fmus" / filename
+        if candidate.is_file():
+            return candidate
+    raise FileNotFoundError(f"fmu_path: {filename} is not installed (looked in {[str(f) for f in folders]})")
