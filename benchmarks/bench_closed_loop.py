@@ -92,7 +92,7 @@ def fmu_only_seconds(sim: cosim.CoSimulation, inputs: cosim.RunInputs) -> float:
     algo.initialize()
     d_win.values[:] = np.tile(np.arange(8, dtype=np.int32) * 16 + 6, 16)
     d_win.set()
-    pin, din, env, flux = p_in.values, d_in.values, inputs.env_in, inputs.uplink_flux
+    pin, pout, din, env, flux = p_in.values, p_out.values, d_in.values, inputs.env_in, inputs.uplink_flux
     spf, h, n = inputs.steps_per_frame, inputs.h, inputs.n_steps
     t0 = time.perf_counter()
     for k in range(n):
@@ -101,6 +101,8 @@ def fmu_only_seconds(sim: cosim.CoSimulation, inputs: cosim.RunInputs) -> float:
         p_in.set()
         sim.plant.do_step(tk, h)
         p_out.get()
+        din[0:2] = pout[10:12]
+        din[3:5] = pout[12:14]
         din[2] = flux[k + 1]
         d_in.set()
         if k % spf == 0:

@@ -8,10 +8,10 @@ from pathlib import Path
 from typing import Callable
 
 from .cosim import CoSimulation, SimulationError, prepare
-from .results import Result, requirements_table
+from .results import OutputError, Result, check_output_folder, requirements_table
 from .scenario import Scenario, ScenarioError, builtin_names, checked, load_scenario, with_overrides
 
-__all__ = ["CoSimulation", "Result", "Scenario", "ScenarioError", "SimulationError", "builtin_names",
+__all__ = ["CoSimulation", "OutputError", "Result", "check_output_folder", "Scenario", "ScenarioError", "SimulationError", "builtin_names",
            "load_scenario", "prepare_scenario", "requirements_table", "run"]
 
 

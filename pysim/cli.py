@@ -74,14 +74,44 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+class Interrupted(Exception):
+    """SIGTERM or SIGHUP arrived: unwind as Ctrl-C does, so that extracted FMUs and temporary folders are
+    removed."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
+def _raise_interrupted(signum, frame):
+    raise Interrupted(signum)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``pysim`` console script; returns the exit code."""
+    """Entry point of the ``pysim`` console script; returns the exit code (128 + signal when stopped)."""
+    import signal
+
     args = _parser().parse_args(argv)
-    if args.command == "scenarios":
-        return _scenarios()
-    if args.command == "validate":
-        return _validate(args.duration)
-    return _run(args)
+    wanted = [getattr(signal, n) for n in ("SIGTERM", "SIGHUP") if hasattr(signal, n)]
+    try:
+        previous = {s: signal.signal(s, _raise_interrupted) for s in wanted}
+    except ValueError:  # not the main thread: leave the signals alone
+        previous = {}
+    try:
+        if args.command == "scenarios":
+            return _scenarios()
+        if args.command == "validate":
+            return _validate(args.duration)
+        return _run(args)
+    except KeyboardInterrupt:
+        _error("interrupted (SIGINT); nothing was written for the unfinished run")
+        return 128 + signal.SIGINT
+    except Interrupted as e:
+        _error(f"stopped by signal {e.signum}; nothing was written for the unfinished run")
+        return 128 + e.signum
+    finally:
+        for s, handler in previous.items():
+            signal.signal(s, handler)
 
 
 def _scenarios() -> int:
@@ -109,9 +139,11 @@ def _run(args: argparse.Namespace) -> int:
     except api.ScenarioError as e:
         _error(str(e))
         return EXIT_BAD_INPUT
-    out = Path(args.out) if args.out else Path("out") / sc.name
-    if out.exists() and not out.is_dir():
-        _error(f"--out {out}: exists and is not a folder")
+    out = Path(args.out) if args.out is not None else Path("out") / sc.name
+    try:  # found now, not after the whole simulation
+        api.check_output_folder(args.out if args.out is not None else out)
+    except api.OutputError as e:
+        _error(str(e))
         return EXIT_BAD_INPUT
     bar = ProgressBar(sys.stdout, sc.rates.h_s)
     try:
@@ -124,13 +156,16 @@ def _run(args: argparse.Namespace) -> int:
             sys.stdout.write("\n")
         _error(str(e))
         if e.result is not None:
-            written = e.result.save(out, figures=False)
-            print(f"partial results: {', '.join(str(p) for p in written)}", file=sys.stderr)
+            written = _save(e.result, out, figures=False)
+            if written:
+                print(f"partial results: {', '.join(str(p) for p in written)}", file=sys.stderr)
         return EXIT_FAILED
     except (FileNotFoundError, OSError) as e:  # FMUs not installed, unreadable environment files
         _error(str(e))
         return EXIT_FAILED
-    written = result.save(out, figures=not args.no_figures)
+    written = _save(result, out, figures=not args.no_figures)
+    if not written:
+        return EXIT_FAILED
     s = result.summary
     print(f"scenario {s['scenario']}, seed {s['seed']}: {s['duration_s']:.2f} s simulated in "
           f"{s['wall_time_s']:.1f} s ({s['real_time_factor']:.1f}x real time)")
@@ -139,16 +174,36 @@ def _run(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
+def _save(result, out: Path, figures: bool) -> list[Path]:
+    """Save into ``out`` and return the files; if that fails, save into a new temporary folder, say where,
+    and return [] (the run then exits 1: its results are not where they were asked for)."""
+    try:
+        return result.save(out, figures=figures)
+    except OSError as e:
+        import tempfile
+
+        _error(f"--out {out}: writing the results failed ({e.strerror or e})")
+        try:
+            keep = Path(tempfile.mkdtemp(prefix="pysim-unsaved-")) / "run"
+            written = result.save(keep, figures=figures)
+        except OSError as e2:
+            _error(f"the results are lost: saving them into a temporary folder failed too ({e2.strerror or e2})")
+            return []
+        _error(f"the results were saved in {keep} instead")
+        print(f"written: {', '.join(str(p) for p in written)}", file=sys.stderr)
+        return []
+
+
 def _validate(duration: float) -> int:
     import fmpy.validation
 
-    from .artifacts import FMU_NAMES, fmu_path
+    from . import artifacts
 
     ok = True
-    for name in FMU_NAMES:
+    for name in artifacts.FMU_NAMES:
         for version in (2, 3):
             try:
-                path = fmu_path(name, version)
+                path = artifacts.fmu_path(name, version)
             except FileNotFoundError as e:
                 print(f"{name} (FMI {version}): MISSING ({e})")
                 ok = False

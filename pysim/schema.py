@@ -18,6 +18,8 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
+import re
 import typing
 from dataclasses import field
 from typing import Any, Callable, Iterator
@@ -32,7 +34,7 @@ class SchemaError(ValueError):
 
 def param(default: Any, doc: str, unit: str = "-", *, lo: float | None = None, hi: float | None = None,
           lo_open: bool = False, hi_open: bool = False, choices: tuple | None = None,
-          length: int | None = None) -> Any:
+          length: int | None = None, pattern: str | None = None) -> Any:
     """A configuration key: default, meaning, unit and the accepted values.
 
     Parameters
@@ -49,9 +51,11 @@ def param(default: Any, doc: str, unit: str = "-", *, lo: float | None = None, h
         The accepted values (strings or integers).
     length : int, optional
         For arrays: the number of elements.
+    pattern : str, optional
+        For strings: a regular expression the whole value must match (``re.fullmatch``).
     """
     meta = dict(doc=doc, unit=unit, lo=lo, hi=hi, lo_open=lo_open, hi_open=hi_open, choices=choices,
-                length=length)
+                length=length, pattern=pattern)
     if isinstance(default, list):
         return field(default_factory=lambda: list(default), metadata=meta)
     return field(default=default, metadata=meta)
@@ -95,7 +99,7 @@ def expectation(tp: Any, meta: dict) -> str:
     if tp is float:
         return "a number" + range_text(meta)
     if tp is str:
-        return "a string"
+        return f"a string matching {meta['pattern']}" if meta.get("pattern") else "a string"
     origin = typing.get_origin(tp)
     if origin in (list, tuple):
         (elem,) = typing.get_args(tp)[:1] or (Any,)
@@ -117,13 +121,13 @@ def _convert(value: Any, tp: Any, meta: dict, where: str) -> Any:
             fail()
         return value
     if tp is int:
-        if isinstance(value, bool) or not isinstance(value, int):
+        if isinstance(value, bool) or not isinstance(value, numbers.Integral):
             fail()
         if (choices and value not in choices) or not _in_range(value, meta):
             fail()
         return int(value)
     if tp is float:
-        if isinstance(value, bool) or not isinstance(value, (int, float)):
+        if isinstance(value, bool) or not isinstance(value, numbers.Real):
             fail()
         if not math.isfinite(value):
             fail("a finite number" + range_text(meta))
@@ -132,6 +136,8 @@ def _convert(value: Any, tp: Any, meta: dict, where: str) -> Any:
         return float(value)
     if tp is str:
         if not isinstance(value, str) or (choices and value not in choices):
+            fail()
+        if meta.get("pattern") and re.fullmatch(meta["pattern"], value) is None:
             fail()
         return value
     origin = typing.get_origin(tp)
@@ -265,7 +271,7 @@ def describe(cls: type, prefix: str = "", skip: Callable[[str], bool] | None = N
         elif tp is bool:
             accepted = "true, false"
         elif tp is str:
-            accepted = "string"
+            accepted = f"string matching `{m['pattern']}`" if m.get("pattern") else "string"
         else:
             accepted = range_text(m).replace(" in ", "", 1) or "-"
             if m.get("length"):

@@ -106,6 +106,7 @@ class FixedStepAlgorithm:
         self._due = [-1, -1]
         self.frame_seen = False
         self.frame_number = 0
+        self._advance = self._make_advance()
 
     def initialize(self) -> None:
         """Both FMUs at t0: parameters, initial inputs, outputs at t0; no window read yet."""
@@ -138,32 +139,46 @@ class FixedStepAlgorithm:
 
     def advance(self, k: int) -> None:
         """Phase 2: plant and detector over [t_k, t_k+1]; a completed frame's counters are read."""
-        cmd, copyto = self.commands, np.copyto
-        copyto(self._pin_env, self.inputs.env_in[k])
-        copyto(self._pin_g, cmd.gimbal_tau)
-        copyto(self._pin_v, cmd.voicecoil_f)
-        copyto(self._pin_f, cmd.fsm_tau)
-        self._p_in.set()
-        tk = self._t[k]
-        self.plant.do_step(tk, self._h)
-        self._p_out.get()
-        # detector inputs: spots at t_k+1, windows latched at the start of an integration
-        din = self._d_in.values
-        copyto(self._din_up, self._pout_up)
-        copyto(self._din_dn, self._pout_dn)
-        din[2] = self.inputs.uplink_flux[k + 1]
-        din[5] = self.inputs.downlink_flux if cmd.downlink_on else 0.0
-        self._d_in.set()
-        self.window_latched = k % self._spf == 0
-        if self.window_latched:
-            dwin = self._d_win.values
-            dwin[:N_WINDOWS], dwin[N_WINDOWS:] = cmd.window_x0, cmd.window_y0
-            self._d_win.set()
-            self._window_mode = int(cmd.window_mode)
-        self.detector.do_step(tk, self._h)
-        # an integration ends with step k = m N - 1: its counters are read now and seen at step k + 2
-        if (k + 1) % self._spf == 0:
-            self._read_frame(k)
+        self._advance(k)
+
+    def _make_advance(self):
+        """The body of :meth:`advance` as a closure over this run's buffers (locals, not attribute
+        look-ups, on the per-step path)."""
+        copyto, inputs, spf, h, t = np.copyto, self.inputs, self._spf, self._h, self._t
+        env_in, flux, dl_flux = inputs.env_in, inputs.uplink_flux, inputs.downlink_flux
+        p_in, p_out, d_in, d_win = self._p_in, self._p_out, self._d_in, self._d_win
+        pin_env, pin_g, pin_v, pin_f = self._pin_env, self._pin_g, self._pin_v, self._pin_f
+        din, din_up, din_dn, pout_up, pout_dn = d_in.values, self._din_up, self._din_dn, self._pout_up, self._pout_dn
+        dwin = d_win.values
+        plant_step, detector_step, read_frame = self.plant.do_step, self.detector.do_step, self._read_frame
+
+        def advance(k: int) -> None:
+            cmd = self.commands
+            copyto(pin_env, env_in[k])
+            copyto(pin_g, cmd.gimbal_tau)
+            copyto(pin_v, cmd.voicecoil_f)
+            copyto(pin_f, cmd.fsm_tau)
+            p_in.set()
+            tk = t[k]
+            plant_step(tk, h)
+            p_out.get()
+            # detector inputs: spots at t_k+1, windows latched at the start of an integration
+            copyto(din_up, pout_up)
+            copyto(din_dn, pout_dn)
+            din[2] = flux[k + 1]
+            din[5] = dl_flux if cmd.downlink_on else 0.0
+            d_in.set()
+            latched = self.window_latched = k % spf == 0
+            if latched:
+                dwin[:N_WINDOWS], dwin[N_WINDOWS:] = cmd.window_x0, cmd.window_y0
+                d_win.set()
+                self._window_mode = int(cmd.window_mode)
+            detector_step(tk, h)
+            # an integration ends with step k = m N - 1: its counters are read now and seen at step k + 2
+            if (k + 1) % spf == 0:
+                read_frame(k)
+
+        return advance
 
     def _read_frame(self, k: int) -> None:
         now = int(self._d_frame.get()[0])

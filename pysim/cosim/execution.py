@@ -117,6 +117,7 @@ class CoSimulation:
         """Steps 0..n-1 with the observers told; returns the number of steps made."""
         commanded = [o.step_commanded for o in every if overrides(o, "step_commanded")]
         framed = [o for o in every if overrides(o, "frame_processed")]
+        latched = [o.windows_latched for o in every if overrides(o, "windows_latched")]
         complete = [o.step_complete for o in every if overrides(o, "step_complete")]
         command, advance = algo.command, algo.advance
         for k in range(n):
@@ -129,6 +130,9 @@ class CoSimulation:
                 if any(o.stop_requested for o in framed):
                     return k + 1
             advance(k)
+            if algo.window_latched:
+                for f in latched:
+                    f(k, algo)
             for f in complete:
                 f(k, algo)
         return n

@@ -33,6 +33,9 @@ class Observer:
     def frame_processed(self, k: int, algo: FixedStepAlgorithm) -> None:
         """The flight software processed a frame in step k (also called at k = 0, the initial state)."""
 
+    def windows_latched(self, k: int, algo: FixedStepAlgorithm) -> None:
+        """An integration started in step k with the layout ``algo.window_layout`` (every N steps)."""
+
     def step_complete(self, k: int, algo: FixedStepAlgorithm) -> None:
         """The FMUs have stepped to t_k+1."""
 
@@ -123,11 +126,10 @@ class EventLog(Observer):
         if new:
             self.events.extend(new)
 
-    def step_complete(self, k: int, algo: FixedStepAlgorithm) -> None:
-        if algo.window_latched:  # the first layout read in each mode, and the last one in mode 3
-            mode = int(algo.commands.mode)
-            if mode not in self.layouts or mode == 3:
-                self.layouts[mode] = algo.window_layout.tolist()
+    def windows_latched(self, k: int, algo: FixedStepAlgorithm) -> None:
+        mode = int(algo.commands.mode)  # the first layout read in each mode, and the last one in mode 3
+        if mode not in self.layouts or mode == 3:
+            self.layouts[mode] = algo.window_layout.tolist()
 
 
 class Progress(Observer):

@@ -183,9 +183,13 @@ class FmuSlave:
                            self.log_text()) from None
         self.component = self.fmu.component
         self._raw = _bind(self.fmu.dll, self.version)
-        # fmi3DoStep's output flags (event handling needed, terminate, early return, last time), made once
-        self._flag_store = (c_bool(), c_bool(), c_bool(), c_double())
-        self._step_flags = tuple(ctypes.byref(x) for x in self._flag_store)
+        if self.version == 2:
+            self._do_step, self._step_args = self._raw["fmi2DoStep"], (1,)  # noSetFMUStatePriorToCurrentPoint
+        else:
+            # fmi3DoStep's output flags (event handling needed, terminate, early return, last time), made once
+            self._flag_store = (c_bool(), c_bool(), c_bool(), c_double())
+            self._do_step = self._raw["fmi3DoStep"]
+            self._step_args = (True, *(ctypes.byref(x) for x in self._flag_store))
 
     def _instantiate(self, logging_on: bool):
         common = dict(guid=self.md.guid, unzipDirectory=str(self.unzip_dir), instanceName=self.name,
@@ -342,10 +346,7 @@ class FmuSlave:
 
     def do_step(self, t: float, h: float) -> None:
         """One communication step from ``t`` over ``h``."""
-        if self.version == 2:
-            status = self._raw["fmi2DoStep"](self.component, t, h, 1)
-        else:
-            status = self._raw["fmi3DoStep"](self.component, t, h, True, *self._step_flags)
+        status = self._do_step(self.component, t, h, *self._step_args)
         if status > 1:
             self.fail("DoStep", status, t)
         self.time = t + h

@@ -7,7 +7,7 @@
 - :mod:`.result`: :class:`Result` and its files, written all or nothing.
 """
 from .dataset import VARIABLES, netcdf_engine, open_timeseries, timeseries_dataset
-from .result import Result
+from .result import RUN_FILES, OutputError, Result, check_output_folder
 from .statistics import (
     analysis_mask,
     beam_jitter_urad,
@@ -20,7 +20,7 @@ from .statistics import (
 )
 from .summary import SUMMARY_KEYS, requirements_table, summarize
 
-__all__ = ["Result", "SUMMARY_KEYS", "VARIABLES", "analysis_mask", "beam_jitter_urad", "centroid_noise_psd",
+__all__ = ["OutputError", "RUN_FILES", "Result", "check_output_folder", "SUMMARY_KEYS", "VARIABLES", "analysis_mask", "beam_jitter_urad", "centroid_noise_psd",
            "centroid_noise_px", "frame_spans", "inertial_jitter_urad", "mode_entry_time", "netcdf_engine",
            "noise_driven_jitter_urad", "open_timeseries", "requirements_table", "summarize",
            "timeseries_dataset"]

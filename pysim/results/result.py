@@ -11,7 +11,6 @@ from typing import Any
 
 import xarray as xr
 
-from . import plots
 from .dataset import jsonable, write_netcdf
 
 
@@ -39,19 +38,26 @@ class Result:
         return self.error is None
 
     def save(self, out_dir: str | os.PathLike, figures: bool = True) -> list[Path]:
-        """Write summary.json, timeseries.nc and (optionally) the figures into ``out_dir``.
+        """Write summary.json, timeseries.nc and (optionally) the figures into ``out_dir``, as a whole.
 
-        The files are written into a temporary folder beside ``out_dir`` and moved into place only
-        when all of them are complete, so a failure while writing leaves nothing half-written.
+        The files are written into a temporary folder beside ``out_dir``, which then replaces ``out_dir``
+        (an earlier run's folder is replaced entirely, never mixed with this run's files), so a failure
+        while writing leaves the target as it was. A failed run's folder also holds ``FAILED`` with the
+        error message.
 
         Returns
         -------
         list of Path
             The files written.
+
+        Raises
+        ------
+        OutputError
+            ``out_dir`` is not usable (see :func:`check_output_folder`); nothing is written.
+        OSError
+            Writing failed (disk full, ...); ``out_dir`` is left as it was.
         """
-        out = Path(out_dir)
-        if out.exists() and not out.is_dir():
-            raise NotADirectoryError(f"--out {out}: exists and is not a folder")
+        out = check_output_folder(out_dir)
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.", dir=out.parent))
         try:
@@ -59,10 +65,77 @@ class Result:
             (tmp / "summary.json").write_text(json.dumps(jsonable(self.summary), indent=2) + "\n")
             write_netcdf(self.dataset, tmp / "timeseries.nc")
             if figures:
+                from . import plots  # matplotlib is imported only when figures are drawn
+
                 names += [p.name for p in plots.save_figures(self.dataset, tmp, summary=self.summary)]
-            out.mkdir(exist_ok=True)
-            for name in names:
-                os.replace(tmp / name, out / name)
+            if self.error is not None:
+                (tmp / "FAILED").write_text(f"this run failed; its files hold the steps before the failure:\n"
+                                            f"{self.error}\n")
+                names.append("FAILED")
+            _replace_folder(tmp, out)
         finally:
             shutil.rmtree(tmp, ignore_errors=True)
         return [out / n for n in names]
+
+
+#: The files a run folder may hold: only a folder of these (or an empty one) is replaced by a new run.
+RUN_FILES = ("summary.json", "timeseries.nc", "figure5a.png", "figure5b.png", "figure6a.png", "figure6b.png",
+             "report.html", "FAILED")
+
+
+class OutputError(ValueError):
+    """The output folder cannot be used; the message names it and says why."""
+
+
+def check_output_folder(out_dir: str | os.PathLike) -> Path:
+    """Check, before a run, that ``out_dir`` can receive a run's files; return it as a Path.
+
+    Refused: an empty name; an existing file or a dangling link; a folder that holds files other than a
+    run's (:data:`RUN_FILES`: they would be replaced with the folder); a path through a file; a parent
+    folder that cannot be written.
+
+    Raises
+    ------
+    OutputError
+        Naming the folder and the problem.
+    """
+    text = os.fspath(out_dir)
+    if text == "" or "\0" in text:
+        raise OutputError(f"--out {text!r}: expected a folder name")
+    out = Path(text)
+    if out.is_symlink() and not out.exists():
+        raise OutputError(f"--out {out}: is a link to nothing ({os.readlink(out)})")
+    if out.exists():
+        if not out.is_dir():
+            raise OutputError(f"--out {out}: exists and is not a folder")
+        others = sorted(p.name for p in out.iterdir() if p.name not in RUN_FILES)
+        if others:
+            raise OutputError(f"--out {out}: the folder holds files that are not a run's ({', '.join(others[:5])}"
+                              f"{', ...' if len(others) > 5 else ''}); a run replaces its folder as a whole: "
+                              "expected a new, empty or earlier run's folder")
+    parent = out.absolute().parent
+    while not parent.exists():
+        parent = parent.parent
+    if not parent.is_dir():
+        raise OutputError(f"--out {out}: {parent} is not a folder")
+    if not os.access(parent, os.W_OK | os.X_OK):
+        raise OutputError(f"--out {out}: cannot write in {parent}")
+    return out
+
+
+def _replace_folder(new: Path, out: Path) -> None:
+    """Put folder ``new`` in the place of ``out`` (which may not exist): the old one is moved aside first
+    and deleted only once the new one is in place."""
+    old = None
+    if out.exists():
+        old = Path(tempfile.mkdtemp(prefix=f".{out.name}.old.", dir=out.parent))
+        os.rmdir(old)
+        os.rename(out, old)
+    try:
+        os.rename(new, out)
+    except OSError:
+        if old is not None:
+            os.rename(old, out)
+        raise
+    if old is not None:
+        shutil.rmtree(old, ignore_errors=True)

@@ -15,6 +15,8 @@ from ..schema import SchemaError, build, to_dict
 from .model import Scenario
 
 BUILTIN_DIR = Path(__file__).with_name("builtin")
+MAX_SCENARIO_BYTES = 1 << 20  #: a scenario file is a page of TOML; a larger one is refused unread
+MAX_DATA_BYTES = 1 << 30  #: user data files (attitude, irradiance, background map)
 
 
 class ScenarioError(ValueError):
@@ -65,9 +67,17 @@ def _check_consistency(sc: Scenario, base: Path) -> None:
 
 
 def _existing_file(key: str, name: str, base: Path, expected: str) -> Path:
+    """The regular file ``name`` (relative to ``base``) as an absolute path; a FIFO, a device, a folder or
+    a file over :data:`MAX_DATA_BYTES` is refused (it would hang or fill the memory)."""
+    if "\0" in name:
+        raise ScenarioError(f"{key} = {name!r}: expected {expected} (a file name has no NUL character)")
     path = Path(name) if Path(name).is_absolute() else base / name
     if not path.is_file():
-        raise ScenarioError(f"{key} = {name!r}: expected {expected} (looked for {path})")
+        raise ScenarioError(f"{key} = {name!r}: expected {expected} (looked for {path}"
+                            + (": not a regular file)" if path.exists() else ")"))
+    size = path.stat().st_size
+    if size > MAX_DATA_BYTES:
+        raise ScenarioError(f"{key} = {name!r}: {path} has {size} bytes, expected at most {MAX_DATA_BYTES}")
     return path
 
 
@@ -103,18 +113,37 @@ def load_scenario(name_or_path: str | Path) -> Scenario:
         out-of-range value; the message names the file and the key.
     """
     text = str(name_or_path)
+    if "\0" in text or text == "":
+        raise ScenarioError(f"scenario {text!r}: expected a built-in name ({', '.join(builtin_names())}) or "
+                            "a path to a .toml file")
     path = Path(text)
-    if not (path.suffix == ".toml" or path.is_file() or "/" in text or "\\" in text):
+    if not (path.suffix == ".toml" or path.exists() or "/" in text or "\\" in text):
         path = builtin_path(text)
+    raw = _read_scenario_file(path)
     try:
-        raw = path.read_bytes()
-    except OSError as e:
-        raise ScenarioError(f"{path}: cannot read the scenario file ({e.strerror or e})") from None
-    try:
-        data = tomllib.loads(raw.decode("utf-8"))
+        data = tomllib.loads(raw.decode("utf-8-sig"))  # a byte-order mark is accepted
     except (tomllib.TOMLDecodeError, UnicodeDecodeError) as e:
         raise ScenarioError(f"{path}: not a valid TOML file ({e})") from None
     return scenario_from_dict(data, str(path))
+
+
+def _read_scenario_file(path: Path) -> bytes:
+    """The bytes of a scenario file; a FIFO, a device or a folder is refused before it is opened."""
+    try:
+        st = path.stat()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({e.strerror or e})") from None
+    import stat
+
+    if not stat.S_ISREG(st.st_mode):
+        raise ScenarioError(f"{path}: not a regular file (expected a .toml scenario file)")
+    if st.st_size > MAX_SCENARIO_BYTES:
+        raise ScenarioError(f"{path}: {st.st_size} bytes, expected a scenario file of at most "
+                            f"{MAX_SCENARIO_BYTES} bytes")
+    try:
+        return path.read_bytes()
+    except OSError as e:
+        raise ScenarioError(f"{path}: cannot read the scenario file ({e.strerror or e})") from None
 
 
 def with_overrides(sc: Scenario, seed: int | None = None, duration: float | None = None) -> Scenario:

@@ -213,7 +213,9 @@ class RequirementsConfig:
 class Scenario:
     """Every parameter of a closed-loop run. Built from TOML by :func:`load_scenario`."""
 
-    name: str = param("unnamed", "scenario name, recorded in summary.json")
+    name: str = param("unnamed", "scenario name, recorded in summary.json and the default output folder "
+                      "out/<name>: letters, digits, '.', '_', '-', not starting with '.'",
+                      pattern=r"[A-Za-z0-9_][A-Za-z0-9._-]{0,99}")
     description: str = param("", "one line for `pysim scenarios`")
     duration_s: float = param(60.0, "simulated time", "s", lo=0.0, lo_open=True, hi=1e6)
     seed: int = param(1, "master seed; every random stream is derived from it", lo=0, hi=2**63 - 1)

@@ -69,3 +69,140 @@ def test_progress_bar_draws_only_on_a_terminal():
         bar(100, 100)
     assert plain.getvalue() == ""
     assert "100.0%" in tty.getvalue()
+
+
+# -- the output folder, checked before the run (docs/reliability notes in docs/master.md) -------------
+
+def _through_a_file(tmp):
+    (tmp / "file").write_text("x")
+    return tmp / "file" / "sub"
+
+
+def _dangling_link(tmp):
+    (tmp / "link").symlink_to(tmp / "nowhere")
+    return tmp / "link"
+
+
+def _foreign_folder(tmp):
+    (tmp / "mine").mkdir()
+    (tmp / "mine" / "notes.txt").write_text("keep")
+    return tmp / "mine"
+
+
+@pytest.mark.parametrize("make_out, needle", [
+    (lambda tmp: "", "expected a folder name"),
+    (_through_a_file, "is not a folder"),
+    (_dangling_link, "link to nothing"),
+    (_foreign_folder, "not a run's (notes.txt)"),
+])
+def test_unusable_out_is_refused_before_the_run(tmp_path, capsys, make_out, needle, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # a mistake in the test then writes nowhere else
+    out = make_out(tmp_path)
+    before = sorted(p.name for p in tmp_path.rglob("*"))
+    assert cli.main(["run", "paper", "--duration", "0.2", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert needle in err and "--out" in err
+    assert sorted(p.name for p in tmp_path.rglob("*")) == before  # nothing written, nothing removed
+
+
+def test_a_rerun_replaces_the_earlier_run_folder_as_a_whole(tmp_path, capsys):
+    out = tmp_path / "run"
+    assert cli.main(["run", "paper", "--duration", "0.2", "--out", str(out)]) == 0
+    assert (out / "figure5a.png").is_file()
+    assert cli.main(["run", "paper", "--duration", "0.2", "--seed", "4", "--no-figures", "--out", str(out)]) == 0
+    assert sorted(p.name for p in out.iterdir()) == ["summary.json", "timeseries.nc"]  # no stale figures
+    assert [p.name for p in tmp_path.iterdir()] == ["run"]  # no temporary folder left beside it
+
+
+def test_a_failed_save_keeps_the_results_elsewhere_and_says_where(tmp_path, capsys, monkeypatch):
+    from pysim.results import result as result_module
+
+    real = result_module.write_netcdf
+    calls = []
+
+    def fail_once(ds, path):
+        calls.append(path)
+        if len(calls) == 1:
+            raise OSError(28, "No space left on device")
+        real(ds, path)
+
+    monkeypatch.setattr(result_module, "write_netcdf", fail_once)
+    monkeypatch.setenv("TMPDIR", str(tmp_path / "tmp"))
+    (tmp_path / "tmp").mkdir()
+    import tempfile
+
+    monkeypatch.setattr(tempfile, "tempdir", None)
+    out = tmp_path / "run"
+    assert cli.main(["run", "paper", "--duration", "0.2", "--no-figures", "--out", str(out)]) == 1
+    err = capsys.readouterr().err
+    assert "No space left on device" in err and "saved in" in err
+    kept = next((tmp_path / "tmp").glob("pysim-unsaved-*/run"))
+    assert (kept / "summary.json").is_file() and str(kept) in err
+    assert not out.exists()
+
+
+@pytest.mark.parametrize("name", ["../x", "/abs", "", "a/b", ".hidden", "nul\0byte"])
+def test_scenario_names_cannot_become_paths_outside_out(tmp_path, capsys, name):
+    import json
+
+    f = tmp_path / "s.toml"
+    f.write_text(f"name = {json.dumps(name)}\n")
+    assert cli.main(["run", str(f)]) == 2
+    assert "name" in capsys.readouterr().err
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["s.toml"]
+
+
+def test_files_that_are_not_regular_files_are_refused_without_hanging(tmp_path, capsys):
+    import os
+
+    fifo = tmp_path / "pipe.toml"
+    os.mkfifo(fifo)
+    assert cli.main(["run", str(fifo), "--out", str(tmp_path / "o")]) == 2  # a read would block forever
+    assert "not a regular file" in capsys.readouterr().err
+    folder = tmp_path / "dir.toml"
+    folder.mkdir()
+    assert cli.main(["run", str(folder), "--out", str(tmp_path / "o")]) == 2
+    assert "not a regular file" in capsys.readouterr().err
+    bg = tmp_path / "bg.toml"
+    bg.write_text('[detector]\nbackground_file = "/dev/zero"\n')
+    assert cli.main(["run", str(bg), "--out", str(tmp_path / "o")]) == 2
+    err = capsys.readouterr().err
+    assert "detector.background_file" in err and "not a regular file" in err
+
+
+def test_a_utf8_byte_order_mark_is_accepted(tmp_path):
+    f = tmp_path / "bom.toml"
+    f.write_bytes("\ufeffname = \"bom\"\n".encode("utf-8"))
+    assert S.load_scenario(f).name == "bom"
+
+
+def test_numpy_integer_seeds_are_integers():
+    import numpy as np
+
+    sc = S.with_overrides(S.load_scenario("paper"), seed=np.int64(7))
+    assert sc.seed == 7 and type(sc.seed) is int
+
+
+@pytest.mark.parametrize("signame", ["SIGTERM", "SIGHUP"])
+def test_sigterm_and_sighup_clean_up_like_ctrl_c(tmp_path, signame):
+    import os
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    tmp = tmp_path / "tmp"
+    tmp.mkdir()
+    env = dict(os.environ, TMPDIR=str(tmp))
+    p = subprocess.Popen([sys.executable, "-m", "pysim.cli", "run", "paper", "--duration", "60", "--out",
+                          str(tmp_path / "out")], env=env, cwd=tmp_path, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + 120
+    while not any(tmp.iterdir()) and time.monotonic() < deadline:  # the FMUs are extracted: the run started
+        time.sleep(0.05)
+    time.sleep(1.0)
+    p.send_signal(getattr(signal, signame))
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 128 + getattr(signal, signame), err
+    assert "stopped by signal" in err
+    assert list(tmp.iterdir()) == []  # extracted FMU folders removed
+    assert not (tmp_path / "out").exists()

@@ -257,7 +257,9 @@ def test_validate_checks_the_installed_fmus(capsys, monkeypatch):
             raise FileNotFoundError("fmu_path: PhotonCountingDetector-fmi3.fmu is not installed")
         return real(name, fmi_version)
 
-    monkeypatch.setattr(pysim, "fmu_path", missing)
+    from pysim import artifacts
+
+    monkeypatch.setattr(artifacts, "fmu_path", missing)
     assert cli.main(["validate"]) == 1
     assert "PhotonCountingDetector (FMI 3): MISSING" in capsys.readouterr().out
 
