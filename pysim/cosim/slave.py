@@ -12,9 +12,10 @@ difference.
 """
 from __future__ import annotations
 
+import atexit
 import ctypes
 import shutil
-import weakref
+import threading
 from ctypes import POINTER, c_bool, c_char_p, c_double, c_int, c_int32, c_size_t, c_uint, c_void_p
 from pathlib import Path
 from typing import Any, Sequence
@@ -133,6 +134,40 @@ def _bind(dll, version: int) -> dict[str, Any]:
 
 
 # --------------------------------------------------------------------------------------------------
+# Extracted FMUs, one per file and process
+# --------------------------------------------------------------------------------------------------
+# Each load of an FMU binary costs memory that its unload never returns (the statically linked C++ runtime
+# allocates an exception pool at load time): a process that made and closed co-simulations in a loop grew by
+# ~80 kB per FMU and cycle. So an FMU file is extracted once per process and its binary stays loaded while
+# the process lives (a second handle on it is held here); instances come and go. The folders are deleted at
+# exit (the command line turns SIGTERM and SIGHUP into a normal exit).
+_EXTRACTED: dict[tuple[str, int, int], tuple[Path, list]] = {}
+_EXTRACT_LOCK = threading.Lock()
+
+
+def _extracted(path: Path) -> tuple[Path, list]:
+    """The folder ``path`` is extracted into (once per process) and the list of library handles held."""
+    import fmpy
+
+    st = path.stat()
+    key = (str(path.resolve()), st.st_size, st.st_mtime_ns)
+    with _EXTRACT_LOCK:
+        hit = _EXTRACTED.get(key)
+        if hit is None or not hit[0].is_dir():
+            hit = (Path(fmpy.extract(str(path))), [])
+            _EXTRACTED[key] = hit
+        return hit
+
+
+@atexit.register
+def _remove_extracted() -> None:
+    with _EXTRACT_LOCK:
+        for folder, _ in _EXTRACTED.values():
+            shutil.rmtree(folder, ignore_errors=True)
+        _EXTRACTED.clear()
+
+
+# --------------------------------------------------------------------------------------------------
 # One FMU
 # --------------------------------------------------------------------------------------------------
 
@@ -151,8 +186,8 @@ class FmuSlave:
     logging_on : bool
         Ask the FMU for debug logging.
     unzip_dir : path-like, optional
-        A folder the FMU is already extracted into (kept); default: extract into a temporary folder,
-        deleted by :meth:`close`.
+        A folder the FMU is already extracted into (its binary is then loaded and unloaded with the
+        instance); default: the process's one extraction of the file, its binary kept loaded.
     """
 
     def __init__(self, path: str | Path, instance_name: str, logging_on: bool = False,
@@ -166,21 +201,21 @@ class FmuSlave:
             raise ValueError(f"{self.path}: not a co-simulation FMU")
         self.version = 2 if self.md.fmiVersion.startswith("2") else 3
         self.variables = {v.name: v for v in self.md.modelVariables}
+        held = None
         if unzip_dir is None:
-            self.unzip_dir = Path(fmpy.extract(str(self.path)))
-            self._finalizer = weakref.finalize(self, shutil.rmtree, self.unzip_dir, True)
+            self.unzip_dir, held = _extracted(self.path)
         else:
             self.unzip_dir = Path(unzip_dir)
-            self._finalizer = weakref.finalize(self, lambda: None)
         self.log: list[tuple[int, str]] = []
         self.time = 0.0  #: [s] the time reached (set by start, advanced by do_step)
         self.used = False
         try:
             self.fmu = self._instantiate(logging_on)
         except Exception as e:  # fmpy raises a bare Exception; add what the FMU logged
-            self._finalizer()
             raise FmuError(f"{instance_name} ({self.path.name}): instantiation failed ({e})",
                            self.log_text()) from None
+        if held is not None and not held:
+            held.append(ctypes.CDLL(self.fmu.dll._name))  # a second handle: the binary stays loaded
         self.component = self.fmu.component
         self._raw = _bind(self.fmu.dll, self.version)
         if self.version == 2:
@@ -372,14 +407,13 @@ class FmuSlave:
         return "\n".join(f"  [{_status_name(s)}] {m}" for s, m in self.log if s > 0)
 
     def close(self) -> None:
-        """Free the instance and delete the extracted files."""
+        """Free the instance (the process's extraction of the FMU is kept for the next instance)."""
         if self.component is None:
             return
         try:
             self.fmu.freeInstance()
         finally:
             self.component = None
-            self._finalizer()
 
     def __enter__(self) -> "FmuSlave":
         return self

@@ -84,3 +84,27 @@ def test_unknown_variables_are_named(slave):
         slave.group(["nope"], "float")
     with pytest.raises(TypeError, match="gain\\[1\\] is Integer, expected a float variable"):
         slave.group(["gain[1]"], "float")
+
+
+def test_making_and_closing_co_simulations_does_not_grow_the_process():
+    # Each load of an FMU binary used to keep ~80 kB (the static C++ runtime's exception pool), so a
+    # process that made and closed co-simulations grew by ~160 kB per cycle; the binaries now stay loaded.
+    import gc
+    import os
+
+    from pysim.cosim import CoSimulation
+
+    def rss_kb() -> float:
+        with open("/proc/self/statm") as f:
+            return int(f.read().split()[1]) * os.sysconf("SC_PAGE_SIZE") / 1024
+
+    for _ in range(5):
+        CoSimulation().close()
+    gc.collect()
+    before = rss_kb()
+    cycles = 100
+    for _ in range(cycles):
+        CoSimulation().close()
+    gc.collect()
+    per_cycle = (rss_kb() - before) / cycles
+    assert per_cycle < 20.0, f"{per_cycle:.1f} kB per cycle"  # the leak was ~160 kB per cycle
