@@ -8,7 +8,7 @@ Usage::
 For each seed, the scenario runs three times through both FMUs, with ``control.uplink.estimator`` =
 none, kalman and mmae (everything else equal: the same disturbance, scintillation and photon noise), and
 the summary's jitters are printed as a markdown table with the wall time.  ``--predict`` adds the linear
-prediction (``pysim.control.estimator.predicted_jitter``), ``--margins`` the margins table with the
+prediction (``pysim.control.analysis.predicted_jitter``), ``--margins`` the margins table with the
 estimator in the loop (design model and the plant library's linearisation; the 150-state blend loops
 take a few tens of seconds).  docs/estimation.md quotes these tables.
 """
@@ -67,12 +67,12 @@ def main() -> None:
     sc = S.load_scenario(args.scenario)
     sc.control.estimator.disturbance_case = model
     if args.predict:
-        from pysim.control import design_controllers
-        from pysim.control.estimator import UplinkEstimator, predicted_jitter
+        from pysim.control import UplinkEstimator, design_controllers
+        from pysim.control.analysis import environment_disturbance_psd, predicted_jitter
 
         cfg = dataclasses.replace(sc.control, uplink=dataclasses.replace(sc.control.uplink, estimator="mmae"))
         d = design_controllers(cfg, sc.rates.h_s, sc.rates.steps_per_frame)
-        est = UplinkEstimator(cfg, d)
+        est = UplinkEstimator(cfg, d, environment_disturbance_psd(cfg))
         case = sc.disturbance.case if sc.disturbance.case in S.DISTURBANCE_CASES else cfg.estimator.disturbance_case
         print(f"\nlinear prediction of the frame-mean jitter ({case}, noise {cfg.estimator.noise_psd_urad2_per_hz} "
               "urad^2/Hz) [urad], total (noise part, disturbance part):")
@@ -81,7 +81,7 @@ def main() -> None:
                      for k, v in row.items() if k != "axis"]
             print(f"  {row['axis']}: " + "; ".join(cells))
     if args.margins:
-        from pysim.control.estimator import estimator_margins_report
+        from pysim.control.analysis import estimator_margins_report
 
         cfg = dataclasses.replace(sc.control, uplink=dataclasses.replace(sc.control.uplink, estimator="mmae"))
         print()

@@ -358,17 +358,23 @@ class CoSimulation:
         self.detector.close()
 
     # -- pieces a benchmark or test may replace ----------------------------------------------------
-    def make_processing(self, scenario) -> "ProcessingAdapter":
+    def make_processing(self, scenario):
         """The detector processing object handed to the flight software."""
-        return ProcessingAdapter(scenario.processing, scenario.rates.h_s * scenario.rates.steps_per_frame)
+        from .control import DetectorProcessing
+
+        return DetectorProcessing(scenario.processing, scenario.rates.h_s * scenario.rates.steps_per_frame)
 
     def make_flight_software(self, scenario, processing):
         """The flight software (pysim.control.FlightSoftware) for ``scenario``."""
+        from . import environment as env
         from .control import FlightSoftware
 
         K_pose, K_vcf = plant_matrices(scenario)
+        est = scenario.control.estimator
+        psd = (None if scenario.control.uplink.estimator == "none"
+               else lambda f: env.disturbance_psd(est.disturbance_case, f, scale=est.disturbance_scale))
         return FlightSoftware(scenario.control, K_pose, K_vcf, scenario.rates.h_s,
-                              scenario.rates.steps_per_frame, processing)
+                              scenario.rates.steps_per_frame, processing, disturbance_psd=psd)
 
     # -- one run -----------------------------------------------------------------------------------
     def run(self, sc, progress: Callable[[int, int], None] | None = None) -> Result:
@@ -466,6 +472,11 @@ class CoSimulation:
             frame_due = -1
             pending = None
             pending_number = 0
+            # Two preallocated frames, alternately filled: with one step per frame a frame is read
+            # before the previous one has been handed over.
+            frames = (Frame(), Frame())
+            n_read = 0
+            latched_mode = 1
             n_events = 0
             progress_every = max(1, n // 200)
             # Views and rows made once: the loop only copies into them.
@@ -489,9 +500,9 @@ class CoSimulation:
                     rec.uplink_valid[k] = cmd.uplink_valid
                     rec.downlink_on[k] = cmd.downlink_on
                     rec.frame[k] = pending_number if fr is not None else 0
-                    rec.uplink_est[k] = cmd.uplink_est
+                    rec.uplink_est[k] = cmd.uplink_centroid
                     rec.uplink_ref[k] = cmd.uplink_ref
-                    rec.downlink_est[k] = cmd.downlink_est
+                    rec.downlink_est[k] = cmd.downlink_centroid
                     rec.downlink_ref[k] = cmd.downlink_ref
                     if len(cmd.events) != n_events:
                         events.extend(cmd.events[n_events:] if len(cmd.events) > n_events else cmd.events)
@@ -516,6 +527,7 @@ class CoSimulation:
                 d_in.set()
                 if k % spf == 0:
                     dwin[:64], dwin[64:] = cmd.window_x0, cmd.window_y0
+                    latched_mode = cmd.window_mode
                     d_win.set()
                     if cmd.mode not in layouts or cmd.mode == 3:
                         layouts[int(cmd.mode)] = dwin.tolist()
@@ -529,8 +541,11 @@ class CoSimulation:
                                        f"step {k}, expected {last_frame + 1} (one integration per {spf} steps)",
                                        self.detector.log_text())
                     d_counts.get()
-                    pending = Frame(counts[:1024].copy(), counts[1024:2048].copy(), counts[2048:].copy(),
-                                    dwin[:64].copy(), dwin[64:].copy())
+                    pending = frames[n_read % 2]
+                    n_read += 1
+                    pending.U[:], pending.V[:], pending.S[:] = counts[:1024], counts[1024:2048], counts[2048:]
+                    pending.x0[:], pending.y0[:] = dwin[:64], dwin[64:]
+                    pending.mode = latched_mode
                     pending_number = now
                     frame_due = k + 2
                     last_frame = now
@@ -561,75 +576,6 @@ class CoSimulation:
         summary["error"] = error
         summary["events"] = [{"t_s": tt, "name": name} for tt, name in ev]
         return Result(summary=summary, dataset=ds, error=error)
-
-
-_ENUMS = {
-    "statistic": ("Statistic", {"square-law": "SquareLaw", "background-robust": "BackgroundRobust"}),
-    "threshold": ("ThresholdMethod", {"gaussian": "Gaussian", "chi-square": "ChiSquare",
-                                      "exact-poisson": "ExactPoisson"}),
-    "mode2_weighting": ("Mode2Weighting", {"z": "Z", "equal": "Equal"}),
-    "background_mode": ("BackgroundMode", {"global": "Global", "local": "Local"}),
-    "centroid_statistic": ("CentroidStatistic", {"detection": "Detection", "phase-locked": "PhaseLocked"}),
-}
-
-
-def processing_config(cfg, frame_time: float | None = None):
-    """``pysim._core.processing.Config`` from the scenario's [processing] table.
-
-    ``and_samples`` is 1: the 3-sample AND of section 3.1 is applied by the mode commander.
-    ``frame_time`` [s] (the scenario's h x steps_per_frame) sets the phase tracker's loop bandwidth.
-    """
-    from . import _core
-
-    P = _core.processing
-    c = P.Config()
-    for name, value in vars(cfg).items():
-        if name in _ENUMS:
-            enum, names = _ENUMS[name]
-            value = getattr(getattr(P, enum), names[value])
-        setattr(c, name, value)
-    c.and_samples = 1
-    if frame_time is not None:
-        c.frame_time = frame_time
-    problem = c.check()
-    if problem:
-        raise ValueError(f"[processing]: {problem}")
-    return c
-
-
-class ProcessingAdapter:
-    """The C++ processing (``pysim._core.processing.Processor``) behind the flight software's interface
-    (``layout`` and ``process``, see :mod:`pysim.control.processing`).
-
-    Parameters
-    ----------
-    cfg : pysim.scenario.ProcessingConfig
-        The scenario's [processing] table.
-    frame_time : float, optional
-        [s] time between frames, for the phase tracker (default: the processing's 10 ms).
-    """
-
-    def __init__(self, cfg, frame_time: float | None = None):
-        from . import _core
-
-        self.processor = _core.processing.Processor(processing_config(cfg, frame_time))
-        from .control import ProcessingResult
-
-        self._result = ProcessingResult
-
-    def reset(self) -> None:
-        """Forget the background estimate and the trigger state (start of a run)."""
-        self.processor.reset()
-
-    def layout(self, mode, uplink_ref, downlink_ref):
-        """(x0, y0) of the 64 windows for ``mode`` around the (rounded) references."""
-        return self.processor.layout(int(mode), uplink_ref, downlink_ref)
-
-    def process(self, U, V, S, x0, y0, mode):
-        """One frame: the flight software's result (valid flag before the commander's AND, centroids)."""
-        d = self.processor.process(U, V, S, x0, y0, int(mode))
-        return self._result(bool(d["uplink_valid"]), d["uplink_centroid"], bool(d["downlink_valid"]),
-                            d["downlink_centroid"])
 
 
 def plant_matrices(scenario) -> tuple[np.ndarray, np.ndarray]:

@@ -3,9 +3,13 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <cstddef>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
+#include <utility>
+#include <vector>
 
 #include "pysim/processing/phase.hpp"
 #include "pysim/processing/processor.hpp"
@@ -39,47 +43,60 @@ py::tuple layout_arrays(const Layout& l) {
   return py::make_tuple(py::array_t<int32_t>(kWindows, l.x0.data()), py::array_t<int32_t>(kWindows, l.y0.data()));
 }
 
-// The Python face of FrameResult: numpy arrays of the per-window values.
-py::dict result_dict(const FrameResult& r) {
-  py::array_t<double> Z(kWindows), gamma(kWindows), cx({kWindows, 2}), sumS(kWindows);
-  py::array_t<bool> valid(kWindows);
-  py::array_t<int32_t> role(kWindows), npix(kWindows);
-  for (int k = 0; k < kWindows; ++k) {
-    const WindowResult& w = r.window[k];
-    Z.mutable_data()[k] = w.Z;
-    gamma.mutable_data()[k] = w.gamma;
-    cx.mutable_data()[2 * k] = w.x;
-    cx.mutable_data()[2 * k + 1] = w.y;
-    sumS.mutable_data()[k] = w.sum_S;
-    valid.mutable_data()[k] = w.valid;
-    role.mutable_data()[k] = static_cast<int32_t>(w.role);
-    npix.mutable_data()[k] = w.npix;
+// The Python face of one frame's result (pysim._core.processing.FrameResult): read-only properties over a
+// FrameResult that the processor owns and overwrites each frame. The arrays are read-only numpy views of the
+// C++ struct (strided over the 64 WindowResults), made once; the capsule that is their base holds the
+// FrameResult, so a view outlives neither. No Python object is made per frame.
+static_assert(std::is_standard_layout_v<FrameResult> && std::is_standard_layout_v<WindowResult>,
+              "the views below use offsetof");
+static_assert(offsetof(FrameResult, uplink_y) == offsetof(FrameResult, uplink_x) + sizeof(double));
+static_assert(offsetof(FrameResult, downlink_y) == offsetof(FrameResult, downlink_x) + sizeof(double));
+static_assert(offsetof(WindowResult, y) == offsetof(WindowResult, x) + sizeof(double));
+static_assert(sizeof(WindowRole) == sizeof(int32_t) && sizeof(bool) == 1);
+
+struct ResultView {
+  std::shared_ptr<FrameResult> r;
+  py::array uplink_centroid, downlink_centroid, Z, gamma, window_valid, window_centroid, sum_S, role, npix;
+
+  explicit ResultView(std::shared_ptr<FrameResult> result) : r(std::move(result)) {
+    py::capsule base(new std::shared_ptr<FrameResult>(r),
+                     [](void* p) { delete static_cast<std::shared_ptr<FrameResult>*>(p); });
+    const char* frame = reinterpret_cast<const char*>(r.get());
+    const char* win = reinterpret_cast<const char*>(r->window.data());
+    const py::ssize_t stride = sizeof(WindowResult);
+    auto view = [&](py::dtype dt, std::vector<py::ssize_t> shape, std::vector<py::ssize_t> strides,
+                    const char* at) {
+      py::array a(dt, shape, strides, at, base);
+      py::detail::array_proxy(a.ptr())->flags &= ~py::detail::npy_api::NPY_ARRAY_WRITEABLE_;
+      return a;
+    };
+    const auto f8 = py::dtype::of<double>();
+    const auto i4 = py::dtype::of<int32_t>();
+    uplink_centroid = view(f8, {2}, {sizeof(double)}, frame + offsetof(FrameResult, uplink_x));
+    downlink_centroid = view(f8, {2}, {sizeof(double)}, frame + offsetof(FrameResult, downlink_x));
+    Z = view(f8, {kWindows}, {stride}, win + offsetof(WindowResult, Z));
+    gamma = view(f8, {kWindows}, {stride}, win + offsetof(WindowResult, gamma));
+    window_valid = view(py::dtype::of<bool>(), {kWindows}, {stride}, win + offsetof(WindowResult, valid));
+    window_centroid = view(f8, {kWindows, 2}, {stride, static_cast<py::ssize_t>(sizeof(double))},
+                           win + offsetof(WindowResult, x));
+    sum_S = view(f8, {kWindows}, {stride}, win + offsetof(WindowResult, sum_S));
+    role = view(i4, {kWindows}, {stride}, win + offsetof(WindowResult, role));
+    npix = view(i4, {kWindows}, {stride}, win + offsetof(WindowResult, npix));
   }
-  py::dict d;
-  d["mode"] = r.mode;
-  d["uplink_valid"] = r.uplink_valid;
-  d["uplink_valid_raw"] = r.uplink_valid_raw;
-  d["uplink_centroid"] = py::array_t<double>(2, std::array<double, 2>{r.uplink_x, r.uplink_y}.data());
-  d["downlink_valid"] = r.downlink_valid;
-  d["downlink_centroid"] = py::array_t<double>(2, std::array<double, 2>{r.downlink_x, r.downlink_y}.data());
-  d["k_star"] = r.k_star;
-  d["background"] = r.background;
-  d["threshold"] = r.threshold;
-  d["Z"] = Z;
-  d["gamma"] = gamma;
-  d["window_valid"] = valid;
-  d["window_centroid"] = cx;
-  d["sum_S"] = sumS;
-  d["role"] = role;
-  d["npix"] = npix;
-  d["phase_locked"] = r.phase_locked;
-  d["uplink_phase_locked"] = r.uplink_phase_locked;
-  d["phase"] = r.phase;
-  d["phase_error_std"] = r.phase_error_std;
-  d["phase_amplitude"] = r.phase_amplitude;
-  d["phase_measured"] = r.phase_measured;
-  d["uplink_signal"] = r.uplink_signal;
-  return d;
+};
+
+// The processor and the one result object it returns from every process().
+struct BoundProcessor {
+  explicit BoundProcessor(const Config& c)
+      : processor(c), result(std::make_shared<FrameResult>()), view(py::cast(ResultView(result))) {}
+  Processor processor;
+  std::shared_ptr<FrameResult> result;
+  py::object view;
+};
+
+template <typename T>
+auto scalar(T FrameResult::*member) {
+  return [member](const ResultView& v) { return (*v.r).*member; };
 }
 
 }  // namespace
@@ -183,33 +200,67 @@ void register_processing(py::module_& m) {
   p.def("phase_loop_variance_gain", &phase_loop_variance_gain, py::arg("k1"), py::arg("k2"));
   p.def("phase_loop_params", &phase_loop_params, py::arg("config"));
 
-  py::class_<Processor>(p, "Processor", "Per-frame processing with its state (background, AND, Schmitt)")
+  py::class_<ResultView>(p, "FrameResult",
+                         "One frame's processing result (processor.hpp FrameResult): read-only properties and "
+                         "read-only numpy views, owned by the Processor and overwritten by its next process()")
+      .def_property_readonly("mode", scalar(&FrameResult::mode))
+      .def_property_readonly("uplink_valid", scalar(&FrameResult::uplink_valid),
+                             "after the optional Schmitt trigger and the AND over and_samples frames")
+      .def_property_readonly("uplink_valid_raw", scalar(&FrameResult::uplink_valid_raw), "eq 30 / 32 flag")
+      .def_readonly("uplink_centroid", &ResultView::uplink_centroid, "[px] (x, y), eq 31 or 33")
+      .def_property_readonly("downlink_valid", scalar(&FrameResult::downlink_valid))
+      .def_readonly("downlink_centroid", &ResultView::downlink_centroid, "[px] (x, y), eq 23 with S")
+      .def_property_readonly("k_star", scalar(&FrameResult::k_star), "eq 30 argmax window")
+      .def_property_readonly("background", scalar(&FrameResult::background), "[counts/pixel/frame]")
+      .def_property_readonly("threshold", scalar(&FrameResult::threshold), "[counts^2] gamma of a full window")
+      .def_readonly("Z", &ResultView::Z, "[counts^2] (64,) sum of W per window (eq 22)")
+      .def_readonly("gamma", &ResultView::gamma, "[counts^2] (64,) threshold applied per window")
+      .def_readonly("window_valid", &ResultView::window_valid, "(64,) F_R(k), eq 22")
+      .def_readonly("window_centroid", &ResultView::window_centroid, "[px] (64, 2) eq 23 centroids")
+      .def_readonly("sum_S", &ResultView::sum_S, "[counts] (64,) sum of S per window")
+      .def_readonly("role", &ResultView::role, "(64,) WindowRole values")
+      .def_readonly("npix", &ResultView::npix, "(64,) pixels in each window's statistic")
+      .def_property_readonly("phase_locked", scalar(&FrameResult::phase_locked))
+      .def_property_readonly("uplink_phase_locked", scalar(&FrameResult::uplink_phase_locked))
+      .def_property_readonly("phase", scalar(&FrameResult::phase), "[slots]")
+      .def_property_readonly("phase_error_std", scalar(&FrameResult::phase_error_std), "[slots]")
+      .def_property_readonly("phase_amplitude", scalar(&FrameResult::phase_amplitude), "[counts]")
+      .def_property_readonly("phase_measured", scalar(&FrameResult::phase_measured), "[slots]")
+      .def_property_readonly("uplink_signal", scalar(&FrameResult::uplink_signal), "[counts]");
+
+  py::class_<BoundProcessor>(p, "Processor", "Per-frame processing with its state (background, AND, Schmitt)")
       .def(py::init<const Config&>(), py::arg("config"))
-      .def_property_readonly("config", &Processor::config)
-      .def("reset", &Processor::reset)
-      .def_property_readonly("background_estimate", &Processor::background_estimate)
-      .def_property_readonly("phase_tracker", &Processor::phase_tracker, py::return_value_policy::reference_internal)
-      .def("threshold", &Processor::threshold, py::arg("mu"), py::arg("npix") = 16)
-      .def("release_threshold", &Processor::release_threshold, py::arg("mu"), py::arg("npix") = 16)
+      .def_property_readonly("config", [](const BoundProcessor& b) { return b.processor.config(); })
+      .def("reset", [](BoundProcessor& b) { b.processor.reset(); })
+      .def_property_readonly("background_estimate",
+                             [](const BoundProcessor& b) { return b.processor.background_estimate(); })
+      .def_property_readonly(
+          "phase_tracker", [](const BoundProcessor& b) -> const PhaseTracker& { return b.processor.phase_tracker(); },
+          py::return_value_policy::reference_internal)
+      .def("threshold", [](const BoundProcessor& b, double mu, int npix) { return b.processor.threshold(mu, npix); },
+           py::arg("mu"), py::arg("npix") = 16)
+      .def("release_threshold",
+           [](const BoundProcessor& b, double mu, int npix) { return b.processor.release_threshold(mu, npix); },
+           py::arg("mu"), py::arg("npix") = 16)
       .def("layout",
-           [](const Processor& pr, int mode, std::array<double, 2> up, std::array<double, 2> down) {
+           [](const BoundProcessor& b, int mode, std::array<double, 2> up, std::array<double, 2> down) {
              Layout l;
-             raise(pr.layout(mode, up[0], up[1], down[0], down[1], l), "layout");
+             raise(b.processor.layout(mode, up[0], up[1], down[0], down[1], l), "layout");
              return layout_arrays(l);
            },
            py::arg("mode"), py::arg("uplink_ref") = std::array<double, 2>{64.0, 64.0},
            py::arg("downlink_ref") = std::array<double, 2>{90.0, 90.0},
            "(x0, y0): int32 arrays of the 64 windows' top-left pixels for a mode (x0 < 0: off).")
       .def("process",
-           [](Processor& pr, py::object U, py::object V, py::object S, py::object x0, py::object y0, int mode) {
+           [](BoundProcessor& b, py::object U, py::object V, py::object S, py::object x0, py::object y0, int mode) {
              const Doubles u = need(U, kReadPixels, "U"), v = need(V, kReadPixels, "V"), s = need(S, kReadPixels, "S");
-             const Ints a = need_int(x0, "x0"), b = need_int(y0, "y0");
-             FrameResult r;
-             raise(pr.process(mode, a.data(), b.data(), u.data(), v.data(), s.data(), r), "process");
-             return result_dict(r);
+             const Ints a = need_int(x0, "x0"), c = need_int(y0, "y0");
+             raise(b.processor.process(mode, a.data(), c.data(), u.data(), v.data(), s.data(), *b.result), "process");
+             return b.view;
            },
            py::arg("U"), py::arg("V"), py::arg("S"), py::arg("x0"), py::arg("y0"), py::arg("mode"),
-           "Processes one frame (1024 counters each in ICD order); returns a dict of the results.");
+           "Processes one frame (1024 counters each in window order, float64 and int32 arrays are used without a "
+           "copy); returns the processor's FrameResult, the same object every call, overwritten by the next.");
 
   p.def("make_layout",
         [](const Config& c, int mode, std::array<double, 2> up, std::array<double, 2> down) {

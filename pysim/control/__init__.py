@@ -1,44 +1,49 @@
-"""Controllers and mode commander of the PAT terminal (paper secs 3.3, 3.4; docs/control.md).
+"""Flight software of the PAT terminal: controllers, mode commander, processing binding (paper secs 3.3, 3.4;
+docs/control.md).  This package is the runtime; :mod:`pysim.control.analysis` (loops, margins, the plant
+library's linearisation) imports it, never the other way round, and nothing here imports
+:mod:`pysim.environment`.
 
-Interface for the master (keep it)::
+Interface for the master::
 
-    from pysim.control import ControlConfig, FlightSoftware, Frame, validate, config_from_dict
+    from pysim.control import (ControlConfig, DetectorProcessing, FlightSoftware, Frame, ProcessingConfig,
+                               config_from_dict, validate)
 
-    cfg = config_from_dict(toml_table["control"])      # or ControlConfig(); validate(cfg)
-    fsw = FlightSoftware(cfg, K_pose, K_vcf, h, steps_per_frame, processing)
-    fsw.reset(initial_uplink_guess_px=None)              # before each run (also resets the processing)
-    for k in range(n_steps):                             # t_k = t0 + k h
-        frame = Frame(U, V, S, x0, y0) if a frame completed at step k - 1 else None
-        cmd = fsw.step(k, lvdt_s, gimbal_angle, gimbal_rate, frame)
+    cfg = config_from_dict(toml_table["control"])      # or ControlConfig(); validate(cfg, h, steps_per_frame)
+    processing = DetectorProcessing(processing_config, frame_time=h * steps_per_frame)
+    fsw = FlightSoftware(cfg, K_pose, K_vcf, h, steps_per_frame, processing,
+                         disturbance_psd=None)         # f -> PSD [rad^2/Hz]; needed if cfg.uplink.estimator != "none"
+    fsw.reset(initial_uplink_guess_px=None)            # before each run (also resets the processing)
+    frame = Frame()                                    # allocated once, filled in place
+    for k in range(n_steps):                           # t_k = t0 + k h
+        cmd = fsw.step(k, lvdt_s, gimbal_angle, gimbal_rate, frame if a frame completed at step k - 1 else None)
         # plant inputs: cmd.voicecoil_f (6), cmd.gimbal_tau (2), cmd.fsm_tau (2)
-        # detector inputs: cmd.window_x0, cmd.window_y0 (64 each, int32), downlink flux on iff cmd.downlink_on
-        # record: cmd.mode, cmd.uplink_valid, cmd.uplink_est/ref, cmd.downlink_est/ref (2 each, px)
+        # detector inputs: cmd.window_x0, cmd.window_y0 (64 each, int32), downlink flux on iff cmd.downlink_on;
+        #   when the windows are latched at an integration start, also frame.mode = cmd.window_mode
+        # record: cmd.mode, cmd.uplink_valid, cmd.uplink_centroid/ref, cmd.downlink_centroid/ref,
+        #   cmd.uplink_estimate (2 each, px)
     cmd.events  # [(k, "detection"), (k, "mode 2"), (k, "mode 3"), (k, "laser on"), ...]
 
 ``Commands`` is one preallocated object whose arrays are overwritten each step: copy what you keep.
-Frame-rate outputs (windows, FSM torques, references, estimates, mode) change only in steps where a
+Frame-rate outputs (windows, FSM torques, references, centroids, mode) change only in steps where a
 frame arrives.  Events: :data:`EVENT_DETECTION` ("detection"), "mode 1", "mode 2", "mode 3"
 (:data:`EVENT_MODE`), "laser on", "laser off", "downlink loop closed", "loss of signal".
 
-``processing`` is any object with ``layout(mode, uplink_ref, downlink_ref) -> (x0, y0)`` and
-``process(U, V, S, x0, y0, mode) -> result`` (``result.uplink_valid``, ``.uplink_centroid``,
-``.downlink_centroid``, optionally ``.downlink_valid``); see :mod:`pysim.control.processing`.
+``processing`` is a :class:`DetectorProcessing` or any object with its interface (``reset()``,
+``layout(mode, uplink_ref, downlink_ref) -> (x0, y0)``, ``process(frame) -> result``; see
+:mod:`pysim.control.processing`).
 
 ``config.uplink.estimator`` ("none" by default, "kalman", "mmae") puts the model-based spot estimator of
 :mod:`pysim.control.estimator` (``fsw.estimator``, an :class:`UplinkEstimator`; parameters in
-``config.estimator``) between the centroid and the uplink compensator (docs/estimation.md).
+``config.estimator``) between the centroid and the uplink compensator (docs/estimation.md); its
+disturbance model is fitted to ``disturbance_psd``.
 
 ``validate(config, h=None, steps_per_frame=None, prefix="control")`` raises ValueError naming the key
-path (``control.uplink.crossover_hz = -3.0: expected ...``); ``config_from_dict`` also rejects unknown
-keys; ``describe()`` lists every key with unit, range, source and default.
+path (``control.uplink.crossover_hz = -3.0: expected ...``); ``config_from_dict(data, prefix)`` is
+``pysim.schema.build`` plus ``validate``; ``keys_markdown()`` is the key table of docs/control.md.
 
-The designs are objects too: ``fsw.designs`` (:class:`~pysim.control.design.Designs`) holds every
-:class:`~pysim.control.filters.DiscreteFilter` (continuous and discrete transfer functions,
-``freqresp_c``/``freqresp_d``) and builds the sampled-data loops (``designs.all_loops()``) whose
-``margins()``, ``closed_loop_poles()`` and ``noise_bandwidth_hz()`` the tests check;
-``full_plant_loops(fsw)`` closes the same filters around ``pysim._core``'s plant linearisation,
-``plant_model_from_core()`` reads the design-model numbers off it, and ``python -m pysim.control``
-prints the margins table of docs/control.md.
+The designs are objects too: ``fsw.designs`` (:class:`Designs`) holds every :class:`DiscreteFilter`, and
+``fsw.step_rate`` is the :class:`StepRateSystem` of :func:`step_rate_system` that the flight software
+steps; :mod:`pysim.control.analysis` computes the margins from these same objects.
 """
 from __future__ import annotations
 
@@ -64,16 +69,16 @@ from .config import (
     SpiralConfig,
     UplinkLoopConfig,
     config_from_dict,
-    describe,
+    keys_markdown,
     validate,
 )
-from .design import Designs, SampledLoop, design_controllers, margins_report
+from .design import Designs, design_controllers, lift_to_frame
 from .estimator import UplinkEstimator
-from .filters import DiscreteFilter, Margins, bessel_profile, loop_margins
-from .flight import Commands, FlightSoftware, Frame
-from .linear_plant import core_linearization, full_plant_loops, plant_model_from_core
-from .processing import Processing, ProcessingResult
+from .filters import DiscreteFilter, bessel_profile
+from .flight import Commands, FlightSoftware
+from .processing import DetectorProcessing, Frame, ProcessingConfig
 from .spiral import Spiral
+from .step_rate import StepRateSystem, step_rate_system
 
 __all__ = [
     "EVENT_DETECTION",
@@ -87,6 +92,7 @@ __all__ = [
     "Commands",
     "ControlConfig",
     "Designs",
+    "DetectorProcessing",
     "DiscreteFilter",
     "DownlinkLoopConfig",
     "EstimatorConfig",
@@ -94,25 +100,20 @@ __all__ = [
     "Frame",
     "GimbalLoopConfig",
     "LocalLoopConfig",
-    "Margins",
     "ModeCommander",
     "PlantModelConfig",
-    "Processing",
-    "ProcessingResult",
+    "ProcessingConfig",
     "ProfileConfig",
-    "SampledLoop",
     "Spiral",
     "SpiralConfig",
+    "StepRateSystem",
     "UplinkEstimator",
     "UplinkLoopConfig",
     "bessel_profile",
     "config_from_dict",
-    "core_linearization",
-    "describe",
     "design_controllers",
-    "full_plant_loops",
-    "loop_margins",
-    "margins_report",
-    "plant_model_from_core",
+    "keys_markdown",
+    "lift_to_frame",
+    "step_rate_system",
     "validate",
 ]

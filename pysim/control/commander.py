@@ -161,11 +161,12 @@ class ModeCommander:
         k : int
             Communication step of the call (for the events).
         uplink_valid : bool
-            The frame's overall uplink valid flag (eq. 30 in mode 1, eq. 32 in modes 2-3), before the AND.
+            The frame's overall uplink valid flag (eq. 30 in mode 1, eq. 32 in modes 2-3), before the AND;
+            true only with a finite centroid (the flight software checks both once).
         uplink_centroid : array_like (2,)
             The frame's overall uplink centroid (eqs 31, 33) [px].
         downlink_valid : bool
-            Whether the frame's downlink centroid may be used.
+            Whether the frame's downlink centroid may be used (true only with a finite centroid).
         downlink_centroid : array_like (2,)
             The frame's downlink centroid [px].
         events : list
@@ -177,72 +178,18 @@ class ModeCommander:
             The same object every call, updated in place.
         """
         o = self.out
-        c = self.cfg
-        valid = bool(uplink_valid) and bool(np.all(np.isfinite(uplink_centroid)))
-        if not valid:
-            self._and_count = 0
-        elif (self._and_count > 0 and c.and_consistency_px > 0
-              and math.hypot(uplink_centroid[0] - self._and_last[0], uplink_centroid[1] - self._and_last[1])
-              > c.and_consistency_px):
-            self._and_count = 1  # a jump: this frame starts a new run
-        else:
-            self._and_count += 1
-        if valid:
-            self._and_last[0] = uplink_centroid[0]
-            self._and_last[1] = uplink_centroid[1]
+        valid = bool(uplink_valid)
+        self._count_and(valid, uplink_centroid)
         o.uplink_update = False
         o.downlink_update = False
-
         if o.mode == 1:
-            if self._and_count >= c.and_samples:
-                # sec. 3.4: pause the spiral, reference = centroid at detection, close the loop.
-                self.detection_centroid[:] = uplink_centroid
-                events.append((k, EVENT_DETECTION))
-                self._spiral_running = False
-                for i in range(2):
-                    self._up_prof[i].reset(float(uplink_centroid[i]))
-                o.uplink_ref[:] = uplink_centroid
-                o.uplink_closed = True
-                o.uplink_update = True
-                self._lost = 0
-                self._set_mode(2, k, events)
+            if self._and_count >= self.cfg.and_samples:
+                self._detect(k, uplink_centroid, events)
             else:
                 self._advance_search()
-        else:
-            if valid:
-                self._lost = 0
-                o.uplink_update = True
-                # Reference profile: towards the uplink target (held while the signal is lost).
-                for i in range(2):
-                    o.uplink_ref[i] = self._up_prof[i].step(float(self.uplink_target[i]))
-            else:
-                self._lost += 1
-                if self._lost >= self._loss_frames:
-                    self._fallback(k, events)
-                    o.layout_uplink_ref[:] = self.cfg.boresight_px
-                    return o
-            if o.mode == 2 and bool(np.all(np.abs(o.uplink_ref - self.uplink_target) <= c.arrival_tol_px)):
-                # sec. 3.4: the reference has reached its destination -> mode 3, laser on.
-                self._set_mode(3, k, events)
-                o.laser_on = True
-                self._laser_frames = 0
-                events.append((k, EVENT_LASER_ON))
-            elif o.mode == 3:
-                self._laser_frames += 1
-                d_ok = bool(downlink_valid) and bool(np.all(np.isfinite(downlink_centroid)))
-                if not o.downlink_closed:
-                    if d_ok and self._laser_frames >= c.downlink_wait_frames:
-                        # Close the FSM loop where the spot is, then profile in the point-ahead target.
-                        for i in range(2):
-                            self._dn_prof[i].reset(float(downlink_centroid[i]))
-                        o.downlink_ref[:] = downlink_centroid
-                        o.downlink_closed = True
-                        o.downlink_update = True
-                        events.append((k, EVENT_DOWNLINK_CLOSED))
-                elif d_ok:
-                    o.downlink_update = True
-                    for i in range(2):
-                        o.downlink_ref[i] = self._dn_prof[i].step(float(self.downlink_target[i]))
+        elif not self._track(k, valid, bool(downlink_valid), downlink_centroid, events):
+            o.layout_uplink_ref[:] = self.cfg.boresight_px  # fell back to mode 1
+            return o
         # Windows follow the references (the processing rounds them).
         if o.mode >= 2:
             o.layout_uplink_ref[:] = o.uplink_ref
@@ -252,14 +199,91 @@ class ModeCommander:
             o.layout_downlink_ref[:] = self.downlink_nominal
         return o
 
+    def _count_and(self, valid: bool, centroid) -> None:
+        """The multi-frame AND (sec. 3.1): consecutive valid frames whose centroids agree."""
+        c = self.cfg
+        if not valid:
+            self._and_count = 0
+        elif (self._and_count > 0 and c.and_consistency_px > 0
+              and math.hypot(centroid[0] - self._and_last[0], centroid[1] - self._and_last[1])
+              > c.and_consistency_px):
+            self._and_count = 1  # a jump: this frame starts a new run
+        else:
+            self._and_count += 1
+        if valid:
+            self._and_last[0] = centroid[0]
+            self._and_last[1] = centroid[1]
+
+    def _detect(self, k: int, centroid, events: list) -> None:
+        """sec. 3.4: pause the spiral, reference = centroid at detection, close the loop, mode 2."""
+        o = self.out
+        self.detection_centroid[:] = centroid
+        events.append((k, EVENT_DETECTION))
+        self._spiral_running = False
+        for i in range(2):
+            self._up_prof[i].reset(float(centroid[i]))
+        o.uplink_ref[:] = centroid
+        o.uplink_closed = True
+        o.uplink_update = True
+        self._lost = 0
+        self._set_mode(2, k, events)
+
+    def _track(self, k: int, valid: bool, downlink_valid: bool, downlink_centroid, events: list) -> bool:
+        """Modes 2 and 3: profile the references, move to mode 3, close the downlink loop.
+
+        Returns False if the signal has been lost for ``loss_timeout_s`` (back to mode 1).
+        """
+        o = self.out
+        if valid:
+            self._lost = 0
+            o.uplink_update = True
+            # Reference profile: towards the uplink target (held while the signal is lost).
+            for i in range(2):
+                o.uplink_ref[i] = self._up_prof[i].step(float(self.uplink_target[i]))
+        else:
+            self._lost += 1
+            if self._lost >= self._loss_frames:
+                self._fallback(k, events)
+                return False
+        tol = self.cfg.arrival_tol_px
+        if (o.mode == 2 and abs(o.uplink_ref[0] - self.uplink_target[0]) <= tol
+                and abs(o.uplink_ref[1] - self.uplink_target[1]) <= tol):
+            # sec. 3.4: the reference has reached its destination -> mode 3, laser on.
+            self._set_mode(3, k, events)
+            o.laser_on = True
+            self._laser_frames = 0
+            events.append((k, EVENT_LASER_ON))
+        elif o.mode == 3:
+            self._laser_frames += 1
+            self._downlink(k, downlink_valid, downlink_centroid, events)
+        return True
+
+    def _downlink(self, k: int, valid: bool, centroid, events: list) -> None:
+        """Mode 3: close the FSM loop where the spot is, then profile in the point-ahead target."""
+        o = self.out
+        if not o.downlink_closed:
+            if valid and self._laser_frames >= self.cfg.downlink_wait_frames:
+                for i in range(2):
+                    self._dn_prof[i].reset(float(centroid[i]))
+                o.downlink_ref[:] = centroid
+                o.downlink_closed = True
+                o.downlink_update = True
+                events.append((k, EVENT_DOWNLINK_CLOSED))
+        elif valid:
+            o.downlink_update = True
+            for i in range(2):
+                o.downlink_ref[i] = self._dn_prof[i].step(float(self.downlink_target[i]))
+
     # ------------------------------------------------------------------------------------- helpers
     def _advance_search(self) -> None:
+        """Mode 1: the next spiral sample plus the paused base offset and the profiled slew."""
         o = self.out
         sx, sy = self.spiral.step() if self._spiral_running else (self.spiral.x, self.spiral.y)
         o.spiral_offset[0] = self._spiral_base[0] + self._slew_prof[0].step(float(self._slew_target[0])) + sx
         o.spiral_offset[1] = self._spiral_base[1] + self._slew_prof[1].step(float(self._slew_target[1])) + sy
 
     def _set_mode(self, mode: int, k: int, events: list) -> None:
+        """Switch to ``mode`` and record the event."""
         self.out.mode = mode
         events.append((k, EVENT_MODE.format(mode)))
 

@@ -1,10 +1,12 @@
-"""Controller designs from continuous specifications, and the sampled-data loops they close.
+"""Controller designs from continuous specifications (paper sec. 3.3), and the frame-rate lifting.
 
 Each design function returns :class:`~pysim.control.filters.DiscreteFilter` objects made by Tustin with
-prewarping from a continuous design; each ``*_loop`` function returns a :class:`SampledLoop`, the
-exact discrete-time open loop (plant discretised with a zero-order hold at the communication step,
-then, for the detector loops, lifted to the frame rate with the detector's integration and latency),
-from which tests compute gain and phase margins and closed-loop poles.
+prewarping from a continuous design; :func:`design_controllers` makes all of them from one
+:class:`~pysim.control.config.ControlConfig` (a :class:`Designs`).  The frame-rate filters (uplink,
+downlink, spiral) are stepped by the flight software; the step-rate filters (local, gimbal) are the
+design of :func:`pysim.control.step_rate_system`, which is what runs.  :func:`lift_to_frame` is the
+sampled-data model of a frame (the estimator's model and the loop analysis use it); the loops and their
+margins are in :mod:`pysim.control.analysis`.
 
 Plant models (joint space, small angles, paper sec. 3.3):
 
@@ -22,48 +24,26 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-from scipy import signal
 
+from ..constants import TWO_PI
 from .config import ControlConfig
-from .filters import DiscreteFilter, Margins, loop_margins
+from .filters import DiscreteFilter
 
 __all__ = [
     "Designs",
-    "SampledLoop",
     "design_controllers",
     "downlink_controller",
-    "downlink_loop",
-    "eq24_25_response",
+    "frame_delay",
     "gimbal_controller",
-    "gimbal_loop",
     "lift_to_frame",
     "local_axis_controller",
-    "local_loop",
     "spiral_filter",
-    "uplink_command_path",
     "uplink_controller",
-    "uplink_loop",
     "uplink_plant_continuous",
 ]
 
-TWO_PI = 2.0 * math.pi
 
-
-# ------------------------------------------------------------------------------------- state space
-def _second_order(m: float, b: float, k: float):
-    """Continuous SS of ``m x'' + b x' + k x = u`` with outputs [x; x']."""
-    A = np.array([[0.0, 1.0], [-k / m, -b / m]])
-    B = np.array([[0.0], [1.0 / m]])
-    C = np.eye(2)
-    return A, B, C
-
-
-def _zoh(A, B, h):
-    Phi, Gam, _, _, _ = signal.cont2discrete((A, B, np.eye(A.shape[0]), np.zeros((A.shape[0], B.shape[1]))),
-                                             h, method="zoh")
-    return Phi, Gam
-
-
+# ---------------------------------------------------------------------------------- frame lifting
 def lift_to_frame(Af, Bf, Hf, N: int, latency: int):
     """Lift a fast-rate system to the detector frame rate.
 
@@ -109,107 +89,6 @@ def lift_to_frame(Af, Bf, Hf, N: int, latency: int):
     C = np.hstack([np.zeros((ny, n + nu)), np.eye(ny)])
     D = np.zeros((ny, nu))
     return A, B, C, D
-
-
-def _ss_freq(A, B, C, D, zz):
-    """SISO response C (zI - A)^-1 B + D at complex points zz."""
-    n = A.shape[0]
-    out = np.empty(zz.shape, dtype=complex)
-    eye = np.eye(n)
-    for i, z in enumerate(zz):
-        out[i] = (C @ np.linalg.solve(z * eye - A, B))[0, 0] + D[0, 0]
-    return out
-
-
-@dataclass
-class SampledLoop:
-    """An exact discrete-time open loop ``L = C(z) G(z)`` broken at the controller output.
-
-    Attributes
-    ----------
-    name : str
-    dt : float
-        Sample interval of the loop [s] (the step or the frame).
-    plant : tuple
-        Discrete ``(A, B, C, D)`` from the controller output to the measurement it reads (one output
-        per entry of ``controllers``).
-    controllers : list of DiscreteFilter or float
-        Controller from each measurement to the common output (summed): the loop is
-        ``sum_i C_i(z) G_i(z)``, fed back negatively.
-    continuous : callable or None
-        ``f_hz -> L_c(j 2 pi f)``, the continuous design model (delays as ``exp(-s tau)``).
-    """
-
-    name: str
-    dt: float
-    plant: tuple
-    controllers: list
-    continuous: object = None
-
-    @property
-    def nyquist_hz(self) -> float:
-        return 0.5 / self.dt
-
-    def frequencies(self, n: int = 4000, f_min: float = 1e-6) -> np.ndarray:
-        """Logarithmic grid from ``f_min`` to just below Nyquist."""
-        return np.logspace(math.log10(f_min), math.log10(self.nyquist_hz * 0.9999), n)
-
-    def open_loop(self, f_hz) -> np.ndarray:
-        """Discrete open-loop response at ``f_hz``."""
-        f = np.asarray(f_hz, dtype=float)
-        zz = np.exp(2j * np.pi * f * self.dt)
-        A, B, C, D = self.plant
-        total = np.zeros(f.shape, dtype=complex)
-        for i, ctrl in enumerate(self.controllers):
-            g = _ss_freq(A, B, C[i:i + 1], D[i:i + 1], zz)
-            cz = ctrl.freqresp_d(f) if isinstance(ctrl, DiscreteFilter) else complex(ctrl)
-            total += cz * g
-        return total
-
-    def margins(self, n: int = 4000, f_min: float = 1e-6) -> Margins:
-        """Gain and phase margins of the discrete loop."""
-        f = self.frequencies(n, f_min)
-        return loop_margins(f, self.open_loop(f))
-
-    def closed_loop_poles(self) -> np.ndarray:
-        """Eigenvalues of the closed loop (negative feedback); stable if all ``|z| < 1``."""
-        A, B, C, D = self.plant
-        blocks = []
-        for ctrl in self.controllers:
-            if isinstance(ctrl, DiscreteFilter):
-                blocks.append(ctrl.ss_d())
-            else:
-                blocks.append((np.zeros((0, 0)), np.zeros((0, 1)), np.zeros((1, 0)), np.array([[float(ctrl)]])))
-        # Controller: u = -sum_i (Cc_i xc_i + Dc_i y_i), y_i = C_i x (D = 0 for all our plants).
-        if np.any(D != 0):
-            raise ValueError(f"{self.name}: closed_loop_poles needs a strictly proper plant")
-        n = A.shape[0]
-        nc = sum(b[0].shape[0] for b in blocks)
-        Acl = np.zeros((n + nc, n + nc))
-        Acl[:n, :n] = A
-        off = n
-        for i, (Ac, Bc, Cc, Dc) in enumerate(blocks):
-            m = Ac.shape[0]
-            Ci = C[i:i + 1]
-            Acl[:n, :n] -= B @ (Dc @ Ci)
-            if m:
-                Acl[:n, off:off + m] -= B @ Cc
-                Acl[off:off + m, :n] = Bc @ Ci
-                Acl[off:off + m, off:off + m] = Ac
-            off += m
-        return np.linalg.eigvals(Acl)
-
-    def is_stable(self) -> bool:
-        return bool(np.all(np.abs(self.closed_loop_poles()) < 1.0))
-
-    def noise_bandwidth_hz(self, n: int = 20000) -> float:
-        """One-sided noise-equivalent bandwidth of the closed loop from measurement noise to output,
-        ``integral_0^Nyquist |L / (1 + L)|^2 df`` [Hz]: white measurement noise of one-sided PSD ``S``
-        gives an output variance ``S`` times this (section 4's ``sqrt(PSD x bandwidth)``)."""
-        f = np.linspace(0.0, self.nyquist_hz, n + 1)[1:]
-        L = self.open_loop(f)
-        T2 = np.abs(L / (1.0 + L)) ** 2
-        return float(np.trapezoid(T2, f))
 
 
 # ------------------------------------------------------------------------------------ controllers
@@ -323,7 +202,9 @@ def uplink_controller(J: float, k_umb: float, damping: float, pole_hz: float, po
     return DiscreteFilter.cascade([main] + notches, name=name) if notches else main
 
 
-def _frame_delay(frame_dt: float, N: int, latency: int) -> float:
+def frame_delay(frame_dt: float, N: int, latency: int) -> float:
+    """[s] delay of the continuous frame-rate loop model: ``(N - 1) h / 2`` (the frame's moving average)
+    plus the latency plus ``N h / 2`` (the frame hold), ``h = frame_dt / N``."""
     h = frame_dt / N
     return (N - 1) * h / 2.0 + latency * h + N * h / 2.0
 
@@ -406,86 +287,6 @@ def spiral_filter(J: float, damping: float, k_eff: float, K_OS: float, sign: flo
     return DiscreteFilter(zeros, [-w_s, -w_s], gain, frame_dt, prewarp_hz=None, name=name)
 
 
-def eq24_25_response(f_hz, J: float, damping: float, k_umb: float, K_OS: float, sign: float) -> np.ndarray:
-    """The paper's eqs 24-25: ``sign K_OS / (J s^2 + c s + k_umb)`` [px per N m] at ``f_hz``."""
-    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-    return sign * K_OS / (J * s ** 2 + damping * s + k_umb)
-
-
-# ----------------------------------------------------------------------------------- sampled loops
-def _platform_axis_fast(J: float, k_umb: float, local: DiscreteFilter, h: float, out_gain: float):
-    """Fast-rate model of one platform axis with its local loop closed: torque in, ``out_gain * theta``
-    out.  The local loop reads the pose at step k and its force acts over [t_k, t_k + h]."""
-    A, B, _ = _second_order(J, 0.0, k_umb)
-    Phi, Gam = _zoh(A, B, h)
-    Cp = np.array([[1.0, 0.0]])
-    Ac, Bc, Cc, Dc = local.ss_d()
-    nc = Ac.shape[0]
-    Af = np.block([[Phi - Gam @ Dc @ Cp, -Gam @ Cc], [Bc @ Cp, Ac]])
-    Bf = np.vstack([Gam, np.zeros((nc, 1))])
-    Hf = np.hstack([out_gain * Cp, np.zeros((1, nc))])
-    return Af, Bf, Hf
-
-
-def local_loop(mass: float, stiffness: float, ctrl: DiscreteFilter, h: float, name: str = "local") -> SampledLoop:
-    """One local loop at the step rate: ``C(z)`` on the ZOH model of ``m x'' + k x = f``."""
-    A, B, _ = _second_order(mass, 0.0, stiffness)
-    Phi, Gam = _zoh(A, B, h)
-    plant = (Phi, Gam, np.array([[1.0, 0.0]]), np.zeros((1, 1)))
-
-    def cont(f_hz):
-        s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-        return ctrl.freqresp_c(f_hz) / (mass * s ** 2 + stiffness) * np.exp(-s * h / 2)
-
-    return SampledLoop(name, h, plant, [ctrl], cont)
-
-
-def gimbal_loop(inertia: float, pi: DiscreteFilter, kd: float, h: float, name: str = "gimbal") -> SampledLoop:
-    """Gimbal loop at the step rate: PI on the angle and ``K_d`` on the rate, on ``1 / (J s^2)``."""
-    A, B, _ = _second_order(inertia, 0.0, 0.0)
-    Phi, Gam = _zoh(A, B, h)
-    plant = (Phi, Gam, np.eye(2), np.zeros((2, 1)))
-
-    def cont(f_hz):
-        s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-        return (pi.freqresp_c(f_hz) + kd * s) / (inertia * s ** 2) * np.exp(-s * h / 2)
-
-    return SampledLoop(name, h, plant, [pi, kd], cont)
-
-
-def uplink_loop(J: float, k_umb: float, local: DiscreteFilter, ctrl: DiscreteFilter, K_OS: float, h: float,
-                N: int, latency: int, continuous=None, name: str = "uplink") -> SampledLoop:
-    """Uplink loop at the frame rate on eqs 24-25 with the local damping, the frame's moving average and
-    the latency (the axis sign of eq. 25 is undone by the controller's sign, so the loop is ``C P``)."""
-    Af, Bf, Hf = _platform_axis_fast(J, k_umb, local, h, K_OS)
-    plant = lift_to_frame(Af, Bf, Hf, N, latency)
-    return SampledLoop(name, N * h, plant, [ctrl], continuous)
-
-
-def uplink_command_path(J: float, k_umb: float, local: DiscreteFilter, K_OS: float, h: float, N: int,
-                        latency: int) -> tuple:
-    """Frame-rate plant from a pitch (or, with the sign of eq. 25 undone, yaw) torque to the frame
-    centroid [px], for checking the spiral command path ``G(z) F(z)``."""
-    Af, Bf, Hf = _platform_axis_fast(J, k_umb, local, h, K_OS)
-    return lift_to_frame(Af, Bf, Hf, N, latency)
-
-
-def downlink_loop(J: float, b: float, k: float, ctrl: DiscreteFilter, h: float, N: int, latency: int,
-                  name: str = "downlink") -> SampledLoop:
-    """FSM loop at the frame rate in angle space (the pixel sensitivity cancels with its inverse)."""
-    A, B, _ = _second_order(J, b, k)
-    Phi, Gam = _zoh(A, B, h)
-    Hf = np.array([[1.0, 0.0]])
-    plant = lift_to_frame(Phi, Gam, Hf, N, latency)
-    tau = _frame_delay(N * h, N, latency)
-
-    def cont(f_hz):
-        s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-        return ctrl.freqresp_c(f_hz) / (J * s ** 2 + b * s + k) * np.exp(-s * tau)
-
-    return SampledLoop(name, N * h, plant, [ctrl], cont)
-
-
 # ------------------------------------------------------------------------------------ all designs
 @dataclass
 class Designs:
@@ -496,7 +297,9 @@ class Designs:
     local : list of DiscreteFilter
         Six local-loop controllers (x, y, z, theta_x, theta_y, theta_z) at the step rate.
     gimbal_pi : list of DiscreteFilter
-        Two gimbal PI controllers at the step rate; ``gimbal_kd`` their rate gains.
+        Two gimbal PI controllers at the step rate; ``gimbal_kd`` their rate gains.  The step-rate
+        filters are never stepped themselves: :func:`pysim.control.step_rate_system` assembles their
+        state-space realisations into the one system the flight software runs.
     uplink : list of DiscreteFilter
         Pitch (y error) and yaw (x error) compensators at the frame rate; ``uplink_sign`` the axis
         signs of eqs 24 and 25 (+1, -1).
@@ -521,47 +324,8 @@ class Designs:
 
     @property
     def frame_dt(self) -> float:
+        """[s] frame interval."""
         return self.h * self.steps_per_frame
-
-    # Loops for analysis -------------------------------------------------------------------------
-    def local_loops(self) -> list[SampledLoop]:
-        pm = self.config.plant
-        masses = [pm.platform_mass] * 3 + list(pm.platform_inertia)
-        stiff = list(pm.umbilical_trans_stiffness) + list(pm.umbilical_rot_stiffness)
-        names = ["local x", "local y", "local z", "local theta_x", "local theta_y", "local theta_z"]
-        return [local_loop(masses[i], stiff[i], self.local[i], self.h, names[i]) for i in range(6)]
-
-    def gimbal_loops(self) -> list[SampledLoop]:
-        J = self.config.plant.gimbal_inertia
-        return [gimbal_loop(J[i], self.gimbal_pi[i], self.gimbal_kd[i], self.h, f"gimbal {i + 1}")
-                for i in range(2)]
-
-    def uplink_loops(self) -> list[SampledLoop]:
-        pm, lc, uc = self.config.plant, self.config.local, self.config.uplink
-        out = []
-        for i, (axis, j) in enumerate((("pitch", 0), ("yaw", 2))):
-            P = uplink_plant_continuous(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j],
-                                        lc.damping_rotation[j], lc.damping_pole_hz, lc.position_bandwidth_hz,
-                                        pm.optical_gain)
-            tau = _frame_delay(self.frame_dt, self.steps_per_frame, uc.latency_steps)
-            ctrl = self.uplink[i]
-
-            def cont(f_hz, P=P, ctrl=ctrl, tau=tau):
-                s = 2j * np.pi * np.asarray(f_hz, dtype=float)
-                return ctrl.freqresp_c(f_hz) * P(f_hz) * np.exp(-s * tau)
-
-            out.append(uplink_loop(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], self.local[3 + j],
-                                   ctrl, pm.optical_gain, self.h, self.steps_per_frame, uc.latency_steps,
-                                   cont, f"uplink {axis}"))
-        return out
-
-    def downlink_loops(self) -> list[SampledLoop]:
-        pm, dc = self.config.plant, self.config.downlink
-        return [downlink_loop(pm.fsm_inertia[i], pm.fsm_damping[i], pm.fsm_stiffness[i], self.downlink[i], self.h,
-                              self.steps_per_frame, dc.latency_steps, f"downlink fsm {i + 1}") for i in range(2)]
-
-    def all_loops(self) -> list[SampledLoop]:
-        return self.local_loops() + self.gimbal_loops() + self.uplink_loops() + self.downlink_loops()
 
 
 def design_controllers(config: ControlConfig, h: float, steps_per_frame: int) -> Designs:
@@ -574,6 +338,10 @@ def design_controllers(config: ControlConfig, h: float, steps_per_frame: int) ->
         Communication step [s]: local and gimbal loops run at this rate.
     steps_per_frame : int
         Steps per detector frame: uplink, downlink, spiral and profiles run at ``h * steps_per_frame``.
+
+    Returns
+    -------
+    Designs
     """
     pm, lc, gc = config.plant, config.local, config.gimbal
     frame_dt = h * steps_per_frame
@@ -601,53 +369,3 @@ def design_controllers(config: ControlConfig, h: float, steps_per_frame: int) ->
     downlink = [downlink_controller(pm.fsm_inertia[i], pm.fsm_damping[i], pm.fsm_stiffness[i], config.downlink,
                                     frame_dt, name=f"downlink fsm {i + 1}") for i in range(2)]
     return Designs(config, h, steps_per_frame, local, gimbal_pi, gimbal_kd, uplink, (1.0, -1.0), downlink, spiral)
-
-
-
-def margins_report(config: ControlConfig | None = None, h: float = 1e-3, steps_per_frame: int = 10,
-                   full_plant: bool = True) -> str:
-    """Markdown table of every loop's crossover and margins (docs/control.md is made with it).
-
-    Parameters
-    ----------
-    config : ControlConfig, optional
-        Default: ``ControlConfig()``.
-    h, steps_per_frame : float, int
-        Rates.
-    full_plant : bool
-        Also analyse the loops on ``pysim._core``'s linearisation when it is built.
-    """
-    config = config or ControlConfig()
-    d = design_controllers(config, h, steps_per_frame)
-    loops = [("design model", lp) for lp in d.all_loops()]
-    if full_plant:
-        try:
-            from .flight import FlightSoftware
-            from .linear_plant import core_linearization, full_plant_loops
-
-            lin = core_linearization()
-            from .. import _core
-
-            plant = _core.transceiver.Plant(_core.transceiver.PlantParams())
-
-            class _Idle:
-                def layout(self, mode, u, dn):
-                    return np.full(64, -1, np.int32), np.full(64, -1, np.int32)
-
-                def process(self, *args):  # pragma: no cover - never called
-                    raise AssertionError
-
-            fsw = FlightSoftware(config, np.asarray(plant.K_pose()), np.asarray(plant.K_vcf()), h, steps_per_frame,
-                                 _Idle())
-            loops += [("pysim._core linearisation", lp) for lp in full_plant_loops(fsw, lin)]
-        except ImportError:
-            pass
-    rows = ["| plant | loop | rate [Hz] | crossover [Hz] | gain margin [dB] | lower gain margin [dB] | "
-            "phase margin [deg] | closed loop stable |", "|---|---|---|---|---|---|---|---|"]
-    for where, lp in loops:
-        m = lp.margins(n=4000)
-        fc = ", ".join(f"{f:.3g}" for f in m.crossover_hz)
-        rows.append(f"| {where} | {lp.name.replace('full plant: ', '')} | {1 / lp.dt:g} | {fc} | "
-                    f"{m.gain_margin_db:.1f} | {m.lower_gain_margin_db:.1f} | {m.phase_margin_deg:.1f} | "
-                    f"{'yes' if lp.is_stable() else 'NO'} |")
-    return "\n".join(rows)

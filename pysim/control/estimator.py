@@ -13,8 +13,9 @@ One axis (pitch -> spot y, yaw -> spot x, eq. 25's sign on yaw), SI before scali
 
 ``theta`` is the platform's inertial angle about the axis, ``xi`` an n-fold integrated white noise
 standing for the basebody angle (the local loop and the umbilical act on ``theta - xi_0``, the LVDTs'
-relative angle).  ``q`` is fitted so that ``q / (2 pi f)^(2 n)`` equals the case's basebody PSD
-(:func:`pysim.environment.disturbance_psd`) where the PSD that reaches the focal plane through the
+relative angle).  ``q`` is fitted so that ``q / (2 pi f)^(2 n)`` equals the basebody PSD the flight
+software is given as data (``disturbance_psd``, a function of frequency: the master passes the
+environment's PSD of ``control.estimator.disturbance_case``) where the PSD that reaches the focal plane through the
 isolator crosses the centroid noise: that crossing sets the estimator's bandwidth.  The platform with
 its local loop is discretised at the step ``h`` (zero-order hold, the local filter as the flight
 software runs it), the process noise exactly (Van Loan), and the whole lifted to the frame rate with
@@ -31,9 +32,9 @@ innovation likelihood, with a floor so that no model dies, and the estimate is t
 The flight software (:class:`pysim.control.FlightSoftware`) uses the filtered frame-mean position
 ``m[n|n]`` in place of the centroid when ``control.uplink.estimator`` is "kalman" or "mmae".  Since
 the filter's model of the torque path equals the loop's plant, the loop transfer with the estimator
-is the loop's own wherever the plant matches the model (:func:`estimator_loops` and
-:func:`full_plant_estimator_loops` check it); what changes is how measurement noise and disturbance
-reach the spot (:func:`predicted_jitter`).  docs/estimation.md has the equations and numbers.
+is the loop's own wherever the plant matches the model (``pysim.control.analysis.estimator_loops`` and
+``full_plant_estimator_loops`` check it); what changes is how measurement noise and disturbance reach
+the spot (``pysim.control.analysis.predicted_jitter``).  docs/estimation.md has the equations and numbers.
 """
 from __future__ import annotations
 
@@ -44,32 +45,26 @@ import numpy as np
 from scipy import linalg
 from scipy.integrate import trapezoid  # numpy.trapezoid needs numpy 2
 
+from ..constants import ARRAY_PX, TWO_PI
 from .config import ControlConfig
-from .design import Designs, SampledLoop, lift_to_frame
-from .filters import DiscreteFilter, Margins
+from .design import Designs, lift_to_frame
+from .filters import DiscreteFilter
 
 __all__ = [
-    "ARRAY_PX",
     "AxisModel",
     "DisturbanceModel",
     "KalmanFilter",
     "MultipleModelEstimator",
     "UplinkEstimator",
     "axis_model",
-    "estimator_loops",
-    "estimator_margins_report",
-    "estimator_system",
     "fit_disturbance",
-    "full_plant_estimator_loops",
     "isolator_transmissibility",
     "noise_variance_px2",
-    "predicted_jitter",
+    "system_freqresp",
 ]
 
-TWO_PI = 2.0 * math.pi
-
-#: [px] side of the focal-plane array (ICD): the prior 1-sigma of the spot position when the loop closes.
-ARRAY_PX = 128.0
+#: [px] the prior 1-sigma of the spot position when the loop closes: the side of the array.
+RESTART_SIGMA_PX = float(ARRAY_PX)
 
 
 # ------------------------------------------------------------------------------------- disturbance
@@ -103,9 +98,7 @@ class DisturbanceModel:
     Attributes
     ----------
     case : str
-        The disturbance case it was fitted to (``pysim.environment.disturbance_psd``).
-    scale : float
-        Amplitude factor applied to that case's PSD.
+        Name of the PSD it was fitted to (``control.estimator.disturbance_case``; a label only).
     order : int
         Number of integrations ``n``.
     fit_hz : float
@@ -117,7 +110,6 @@ class DisturbanceModel:
     """
 
     case: str
-    scale: float
     order: int
     fit_hz: float
     intensity: float
@@ -129,15 +121,16 @@ class DisturbanceModel:
         return self.intensity / w ** (2 * self.order)
 
 
-def fit_disturbance(case: str, noise_psd_px2_per_hz: float, J: float, k_umb: float, damping: float,
+def fit_disturbance(disturbance_psd, noise_psd_px2_per_hz: float, J: float, k_umb: float, damping: float,
                     pole_hz: float, position_bw_hz: float, K_OS: float, nyquist_hz: float, order: int = 3,
-                    scale: float = 1.0, fit_hz: float = 0.0) -> DisturbanceModel:
-    """Fit the n-fold integrated white-noise model to a case's basebody PSD.
+                    fit_hz: float = 0.0, case: str = "") -> DisturbanceModel:
+    """Fit the n-fold integrated white-noise model to a basebody PSD given as data.
 
     Parameters
     ----------
-    case : str
-        A built-in disturbance case (``pysim.environment.DISTURBANCE_CASES``).
+    disturbance_psd : callable
+        ``f_hz (ndarray) -> one-sided PSD [rad^2/Hz]`` of the basebody angle about the axis (the
+        master passes the environment's PSD of ``control.estimator.disturbance_case``, scaled).
     noise_psd_px2_per_hz : float
         One-sided centroid-noise PSD [px^2/Hz].
     J, k_umb, damping, pole_hz, position_bw_hz, K_OS : float
@@ -146,27 +139,23 @@ def fit_disturbance(case: str, noise_psd_px2_per_hz: float, J: float, k_umb: flo
         Frame Nyquist frequency [Hz]: the highest frequency searched.
     order : int
         Number of integrations (2 to 4).
-    scale : float
-        Amplitude factor on the case (as ``disturbance(..., scale=)``).
     fit_hz : float
         [Hz] fit frequency; 0 chooses the highest frequency where the focal-plane disturbance PSD,
         ``K_OS^2 |T_iso|^2 S_base``, reaches the noise PSD (where the optimal filter's gain rolls off),
         or the frequency where it comes closest if it never does.
+    case : str
+        Name of the PSD, kept in the result as a label.
 
     Returns
     -------
     DisturbanceModel
     """
-    from ..environment import DISTURBANCE_CASES, disturbance_psd
-
-    if case not in DISTURBANCE_CASES:
-        raise ValueError(f"control.estimator.disturbance_case = {case!r}: expected one of "
-                         f"{', '.join(map(repr, DISTURBANCE_CASES))}")
     f = np.logspace(-4.0, math.log10(0.999 * nyquist_hz), 4001)
-    base = disturbance_psd(case, f, scale=scale)
-    if not np.any(base > 0):
-        raise ValueError(f"control.estimator.disturbance_scale = {scale!r}: the case {case!r} then has no "
-                         "motion to estimate; expected a scale > 0")
+    base = np.asarray(disturbance_psd(f), dtype=float)
+    if base.shape != f.shape or not np.all(np.isfinite(base)) or not np.any(base > 0):
+        raise ValueError(f"control.estimator.disturbance_case = {case!r}: its PSD has no finite motion to "
+                         f"estimate (disturbance_psd gave {base.shape} values, max {np.max(base, initial=0.0)!r});"
+                         " expected finite values, some > 0, one per frequency")
     if fit_hz <= 0.0:
         fp = K_OS ** 2 * np.abs(isolator_transmissibility(f, J, k_umb, damping, pole_hz, position_bw_hz)) ** 2 * base
         ratio = np.log(np.maximum(fp, 1e-300) / noise_psd_px2_per_hz)
@@ -180,11 +169,11 @@ def fit_disturbance(case: str, noise_psd_px2_per_hz: float, J: float, k_umb: flo
             f_fit = float(math.exp(math.log(f[i]) + t * (math.log(f[i + 1]) - math.log(f[i]))))
     else:
         f_fit = float(fit_hz)
-    s_fit = float(disturbance_psd(case, np.array([f_fit]), scale=scale)[0])
+    s_fit = float(np.asarray(disturbance_psd(np.array([f_fit])), dtype=float)[0])
     q = s_fit * (TWO_PI * f_fit) ** (2 * order)
     band = f <= 10.0 * f_fit
     rate_rms = float(math.sqrt(trapezoid((TWO_PI * f[band]) ** 2 * base[band], f[band])))
-    return DisturbanceModel(case, float(scale), int(order), f_fit, q, rate_rms)
+    return DisturbanceModel(str(case), int(order), f_fit, q, rate_rms)
 
 
 # -------------------------------------------------------------------------------------- axis model
@@ -231,6 +220,7 @@ class AxisModel:
 
     @property
     def nx(self) -> int:
+        """Number of states."""
         return self.A.shape[0]
 
 
@@ -245,6 +235,62 @@ def _van_loan(A: np.ndarray, Bw: np.ndarray, qc: float, h: float):
     Phi = E[n:, n:].T
     Qd = Phi @ E[:n, n:]
     return Phi, 0.5 * (Qd + Qd.T)
+
+
+def _fast_axis(J: float, k_umb: float, local: DiscreteFilter, sign: float, K_OS: float, h: float,
+               disturbance: DisturbanceModel):
+    """Step-rate model of one axis with its local loop: ``(Af, Bf, Hf, Qf)``, state ``[theta, theta',
+    xi_0 .. xi_{n-1}, local-filter states]``, torque input, output ``sign K_OS theta``, noise covariance."""
+    n = disturbance.order
+    nc = 2 + n  # theta, theta', xi_0 .. xi_{n-1}
+    Ac = np.zeros((nc, nc))
+    Ac[0, 1] = 1.0
+    Ac[1, 0] = -k_umb / J
+    Ac[1, 2] = k_umb / J  # the umbilical pulls towards the basebody
+    for i in range(n - 1):
+        Ac[2 + i, 3 + i] = 1.0
+    Bu = np.zeros((nc, 1))
+    Bu[1, 0] = 1.0 / J
+    Bw = np.zeros((nc, 1))
+    Bw[nc - 1, 0] = 1.0
+    Phi, Qd = _van_loan(Ac, Bw, 0.5 * disturbance.intensity, h)  # two-sided intensity = one-sided PSD / 2
+    # ZOH of the torque: the same integral with the input as an extra state.
+    Maug = np.zeros((nc + 1, nc + 1))
+    Maug[:nc, :nc] = Ac
+    Maug[:nc, nc:] = Bu
+    Gam = linalg.expm(Maug * h)[:nc, nc:]
+    # Local loop at the step rate on the relative angle e = theta - xi_0, its force held over the step
+    # (as in the design-model loops of pysim.control.analysis): u = tau - (Cl xl + Dl e).
+    Al, Bl, Cl, Dl = local.ss_d()
+    nl = Al.shape[0]
+    E = np.zeros((1, nc))
+    E[0, 0] = 1.0
+    E[0, 2] = -1.0
+    Af = np.block([[Phi - Gam @ Dl @ E, -Gam @ Cl], [Bl @ E, Al]])
+    Bf = np.vstack([Gam, np.zeros((nl, 1))])
+    nf = nc + nl
+    Hf = np.zeros((1, nf))
+    Hf[0, 0] = sign * K_OS
+    Qf = np.zeros((nf, nf))
+    Qf[:nc, :nc] = Qd
+    return Af, Bf, Hf, Qf
+
+
+def _lifted_noise(Af: np.ndarray, Hf: np.ndarray, Qf: np.ndarray, N: int, nx: int) -> np.ndarray:
+    """Covariance of the lifted state's process noise over one frame (lift_to_frame's state order)."""
+    nf = Af.shape[0]
+    # Process noise of the lifted state: the noise of fast step i of a frame reaches the frame's end
+    # state through Af^(N-1-i) and the frame mean through (1/N) sum_{j>i} Hf Af^(j-1-i).
+    Q = np.zeros((nx, nx))
+    powers = [np.eye(nf)]
+    for _ in range(N):
+        powers.append(Af @ powers[-1])
+    for i in range(N):
+        G = np.zeros((nx, nf))
+        G[:nf] = powers[N - 1 - i]
+        G[nx - 1] = sum(Hf @ powers[j - 1 - i] for j in range(i + 1, N + 1))[0] / N
+        Q += G @ Qf @ G.T
+    return Q
 
 
 def axis_model(J: float, k_umb: float, local: DiscreteFilter, sign: float, K_OS: float, h: float, N: int,
@@ -275,50 +321,11 @@ def axis_model(J: float, k_umb: float, local: DiscreteFilter, sign: float, K_OS:
         raise ValueError(f"{name}: disturbance order {n!r}, expected an integer in [1, 6]")
     if not (R_px2 > 0 and math.isfinite(R_px2)):
         raise ValueError(f"{name}: measurement variance R = {R_px2!r} px^2, expected a finite value > 0")
-    nc = 2 + n  # theta, theta', xi_0 .. xi_{n-1}
-    Ac = np.zeros((nc, nc))
-    Ac[0, 1] = 1.0
-    Ac[1, 0] = -k_umb / J
-    Ac[1, 2] = k_umb / J  # the umbilical pulls towards the basebody
-    for i in range(n - 1):
-        Ac[2 + i, 3 + i] = 1.0
-    Bu = np.zeros((nc, 1))
-    Bu[1, 0] = 1.0 / J
-    Bw = np.zeros((nc, 1))
-    Bw[nc - 1, 0] = 1.0
-    Phi, Qd = _van_loan(Ac, Bw, 0.5 * disturbance.intensity, h)  # two-sided intensity = one-sided PSD / 2
-    # ZOH of the torque: the same integral with the input as an extra state.
-    Maug = np.zeros((nc + 1, nc + 1))
-    Maug[:nc, :nc] = Ac
-    Maug[:nc, nc:] = Bu
-    Gam = linalg.expm(Maug * h)[:nc, nc:]
-    # Local loop at the step rate on the relative angle e = theta - xi_0, its force held over the step
-    # (as in design._platform_axis_fast): u = tau - (Cl xl + Dl e).
-    Al, Bl, Cl, Dl = local.ss_d()
-    nl = Al.shape[0]
-    E = np.zeros((1, nc))
-    E[0, 0] = 1.0
-    E[0, 2] = -1.0
-    Af = np.block([[Phi - Gam @ Dl @ E, -Gam @ Cl], [Bl @ E, Al]])
-    Bf = np.vstack([Gam, np.zeros((nl, 1))])
-    nf = nc + nl
-    Hf = np.zeros((1, nf))
-    Hf[0, 0] = sign * K_OS
-    Qf = np.zeros((nf, nf))
-    Qf[:nc, :nc] = Qd
+    Af, Bf, Hf, Qf = _fast_axis(J, k_umb, local, sign, K_OS, h, disturbance)
+    nf = Af.shape[0]
     A, B, C, _ = lift_to_frame(Af, Bf, Hf, N, latency)
-    # Process noise of the lifted state: the noise of fast step i of a frame reaches the frame's end
-    # state through Af^(N-1-i) and the frame mean through (1/N) sum_{j>i} Hf Af^(j-1-i).
     nx = A.shape[0]
-    Q = np.zeros((nx, nx))
-    powers = [np.eye(nf)]
-    for _ in range(N):
-        powers.append(Af @ powers[-1])
-    for i in range(N):
-        G = np.zeros((nx, nf))
-        G[:nf] = powers[N - 1 - i]
-        G[nx - 1] = sum(Hf @ powers[j - 1 - i] for j in range(i + 1, N + 1))[0] / N
-        Q += G @ Qf @ G.T
+    Q = _lifted_noise(Af, Hf, Qf, N, nx)
     # Scale every angle-like state to pixels (K_OS rad): the Riccati equation is then well conditioned.
     d = np.ones(nx)
     d[:nf] = K_OS
@@ -482,10 +489,11 @@ class KalmanFilter:
 
     def freqresp(self, f_hz) -> tuple[np.ndarray, np.ndarray]:
         """``(F_z, F_v)``: the steady-state estimate's response to the measurement and to the torque."""
-        return _system_freqresp(self.steady_state_system(), f_hz, self.model.dt)
+        return system_freqresp(self.steady_state_system(), f_hz, self.model.dt)
 
 
-def _system_freqresp(sys, f_hz, dt):
+def system_freqresp(sys, f_hz, dt):
+    """Responses ``C (zI - A)^-1 B + D`` at ``z = exp(j 2 pi f dt)`` of a single-output system, one row per input."""
     Ae, Be, Ce, De = sys
     f = np.atleast_1d(np.asarray(f_hz, dtype=float))
     zz = np.exp(2j * np.pi * f * dt)
@@ -546,6 +554,7 @@ class MultipleModelEstimator:
             self._im = f0.i_m
 
     def reset(self) -> None:
+        """Every filter reset, equal probabilities."""
         for f in self.filters:
             f.reset()
         self.probabilities[:] = 1.0 / len(self.filters)
@@ -604,6 +613,7 @@ class MultipleModelEstimator:
                 f.predict(v)
 
     def _blend(self) -> float:
+        """The probability-weighted estimate of the bank."""
         if self._stacked:
             self.estimate = float(self.probabilities @ self._Xp[:, self._im])
         else:
@@ -623,6 +633,10 @@ class UplinkEstimator:
         ``config.estimator`` table.
     designs : Designs
         The flight software's filters (the local loops are part of the model) and rates.
+    disturbance_psd : callable
+        ``f_hz (ndarray) -> one-sided PSD [rad^2/Hz]`` of the basebody angle per axis, the data the
+        disturbance model is fitted to (the master passes the environment's PSD of
+        ``config.estimator.disturbance_case`` times ``disturbance_scale``).
 
     Attributes
     ----------
@@ -634,10 +648,14 @@ class UplinkEstimator:
 
     AXES = (("pitch", 0, 1, 1.0), ("yaw", 2, 0, -1.0))  # (name, joint axis, spot coordinate, eq. 24/25 sign)
 
-    def __init__(self, config: ControlConfig, designs: Designs):
+    def __init__(self, config: ControlConfig, designs: Designs, disturbance_psd):
         kind = config.uplink.estimator
         if kind not in ("kalman", "mmae"):
             raise ValueError(f"control.uplink.estimator = {kind!r}: expected 'kalman' or 'mmae' for an estimator")
+        if not callable(disturbance_psd):
+            raise ValueError(f"control.estimator.disturbance_case = {config.estimator.disturbance_case!r}: the "
+                             f"estimator needs its basebody PSD as data (disturbance_psd = {disturbance_psd!r}; "
+                             "expected a function f_hz -> PSD [rad^2/Hz])")
         ec = config.estimator
         pm, lc = config.plant, config.local
         self.kind = kind
@@ -655,23 +673,23 @@ class UplinkEstimator:
         self._restart_sigma: list[tuple[float, float]] = []
         for name, j, _, sign in self.AXES:
             J, k_umb, c = pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], lc.damping_rotation[j]
-            dist = fit_disturbance(ec.disturbance_case, S_px, J, k_umb, c, lc.damping_pole_hz,
+            dist = fit_disturbance(disturbance_psd, S_px, J, k_umb, c, lc.damping_pole_hz,
                                    lc.position_bandwidth_hz, K_OS, 0.5 / self.frame_dt, order=ec.model_order,
-                                   scale=ec.disturbance_scale, fit_hz=ec.fit_hz)
+                                   fit_hz=ec.fit_hz, case=ec.disturbance_case)
             self.disturbance.append(dist)
             filters = []
             for g in self.intensities:
-                d_i = DisturbanceModel(dist.case, dist.scale, dist.order, dist.fit_hz, dist.intensity * float(g),
-                                       dist.rate_rms)
+                d_i = DisturbanceModel(dist.case, dist.order, dist.fit_hz, dist.intensity * float(g), dist.rate_rms)
                 model = axis_model(J, k_umb, designs.local[3 + j], sign, K_OS, designs.h, designs.steps_per_frame,
                                    config.uplink.latency_steps, d_i, R, name=f"estimator {name} x{g:.3g}")
                 filters.append(KalmanFilter(model))
             self.axes.append(MultipleModelEstimator(filters, ec.mmae_floor if kind == "mmae" else 0.0))
-            self._restart_sigma.append((ARRAY_PX, K_OS * dist.rate_rms))
+            self._restart_sigma.append((RESTART_SIGMA_PX, K_OS * dist.rate_rms))
         self.estimate = np.full(2, np.nan)  #: [px] (x, y) latest estimate
         self.reset()
 
     def reset(self) -> None:
+        """Both banks reset, no estimate."""
         for a in self.axes:
             a.reset()
         self.estimate[:] = np.nan
@@ -702,198 +720,3 @@ class UplinkEstimator:
     def probabilities(self) -> np.ndarray:
         """(2, M) model probabilities, pitch row then yaw row."""
         return np.vstack([a.probabilities for a in self.axes])
-
-
-# ------------------------------------------------------------------------------- loop analysis
-def estimator_system(filters, weights=None):
-    """Steady-state filters blended with fixed ``weights``, as one system from ``[z, v]`` to the estimate."""
-    filters = list(filters)
-    w = np.full(len(filters), 1.0 / len(filters)) if weights is None else np.asarray(weights, dtype=float)
-    systems = [f.steady_state_system() for f in filters]
-    Ae = linalg.block_diag(*[s[0] for s in systems])
-    Be = np.vstack([s[1] for s in systems])
-    Ce = np.hstack([wi * s[2] for wi, s in zip(w, systems)])
-    De = sum(wi * s[3] for wi, s in zip(w, systems))
-    return Ae, Be, Ce, De
-
-
-def _with_estimator(plant, est, i_meas: int, i_in: int):
-    """Plant ``(A, B, C)`` (strictly proper) with measurement ``i_meas`` replaced by an estimator's output.
-
-    The estimator reads ``z = C[i_meas] x`` and the plant input ``i_in`` (its torque).  Returns the
-    composite ``(A', B', C')``.
-    """
-    A, B, C = plant
-    Ae, Be, Ce, De = est
-    n, ne = A.shape[0], Ae.shape[0]
-    cz = C[i_meas:i_meas + 1]
-    A2 = np.block([[A, np.zeros((n, ne))], [Be[:, :1] @ cz, Ae]])
-    B2 = np.vstack([B, Be[:, 1:2] @ np.eye(B.shape[1])[i_in:i_in + 1]])
-    C2 = np.hstack([C, np.zeros((C.shape[0], ne))])
-    C2[i_meas] = np.hstack([De[0, 0] * cz[0], Ce[0]])
-    return A2, B2, C2
-
-
-def estimator_loops(designs: Designs, estimator: UplinkEstimator, blend: bool = True) -> list[SampledLoop]:
-    """Uplink loops of the design model with the estimator between the centroid and the compensator.
-
-    The loop is broken at the compensator output: ``L = C(z) sign (F_z(z) G(z) + F_v(z))`` with
-    ``G`` the frame-rate plant from the axis torque to the frame-mean spot (eqs 24-25 with the local
-    loop, lift_to_frame) and ``F_z``, ``F_v`` the steady-state estimator's responses to the centroid and
-    to the torque.  One loop per bank model (frozen at that model) and, when ``blend`` and the bank has
-    several, one with the equal-weight blend.
-    """
-    pm = designs.config.plant
-    uc = designs.config.uplink
-    loops = []
-    for (name, j, _, sign), bank, ctrl, csign in zip(UplinkEstimator.AXES, estimator.axes, designs.uplink,
-                                                     designs.uplink_sign):
-        from .design import uplink_command_path
-
-        A, B, C, _ = uplink_command_path(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j],
-                                         designs.local[3 + j], pm.optical_gain, designs.h,
-                                         designs.steps_per_frame, uc.latency_steps)
-        C = sign * C  # the physical spot coordinate (eq. 25's sign on yaw)
-        variants = [(f"x{g:.3g}", [f]) for g, f in zip(estimator.intensities, bank.filters)]
-        if blend and len(bank.filters) > 1:
-            variants.append(("blend", bank.filters))
-        for label, fs in variants:
-            A2, B2, C2 = _with_estimator((A, B, C), estimator_system(fs), 0, 0)
-            # The compensator output times the axis sign is the torque (flight software).
-            plant = (A2, csign * B2, C2, np.zeros((1, 1)))
-            loops.append(SampledLoop(f"uplink {name} + estimator {label}", designs.frame_dt, plant, [ctrl]))
-    return loops
-
-
-def full_plant_estimator_loops(fsw, lin: dict | None = None, blend: bool = True) -> list[SampledLoop]:
-    """The uplink loops with the estimator on ``pysim._core``'s full linearised plant, loop at a time.
-
-    As :func:`pysim.control.full_plant_loops` (every other loop closed, the downlink loops on the raw
-    centroid), with both uplink measurements replaced by the estimator's outputs; one pair of loops per
-    bank model and, with ``blend``, for the equal-weight blend.
-    """
-    from .linear_plant import _close_diag, _fast_closed_loop, _idx, core_linearization
-
-    if fsw.estimator is None:
-        raise ValueError("full_plant_estimator_loops: the flight software has no estimator "
-                         "(control.uplink.estimator = 'none')")
-    lin = lin if lin is not None else core_linearization()
-    Af, B_ext, Cf, _ = _fast_closed_loop(fsw, lin)
-    on = lin["output_names"]
-    o = _idx(on, ["uplink.y", "uplink.x", "downlink.x", "downlink.y"], "output")
-    H = np.vstack([Cf[o[0]], Cf[o[1]], fsw._G_fsm_inv @ Cf[o[2:4]]])
-    d = fsw.designs
-    A, B, C, _ = lift_to_frame(Af, B_ext, H, fsw.steps_per_frame, fsw.config.uplink.latency_steps)
-    ctrls = [d.uplink[0], d.uplink[1], d.downlink[0], d.downlink[1]]
-    gains = [d.uplink_sign[0], d.uplink_sign[1], 1.0, 1.0]
-    names = ["uplink pitch", "uplink yaw", "downlink fsm 1", "downlink fsm 2"]
-    est = fsw.estimator
-    variants = [(f"x{g:.3g}", [i]) for i, g in enumerate(est.intensities)]
-    if blend and len(est.intensities) > 1:
-        variants.append(("blend", list(range(len(est.intensities)))))
-    loops = []
-    for label, idx in variants:
-        sys = (A, B, C)
-        # Measurement 0 is the spot y (pitch, torque input 0), 1 the spot x (yaw, input 1).
-        for axis in range(2):
-            sys = _with_estimator(sys, estimator_system([est.axes[axis].filters[i] for i in idx]), axis, axis)
-        A2, B2, C2 = sys
-        for j in range(2):
-            Acl, Bcl, Ccl = _close_diag(A2, B2, C2, ctrls, gains, skip=j)
-            plant = (Acl, gains[j] * Bcl[:, j:j + 1], Ccl[j:j + 1], np.zeros((1, 1)))
-            loops.append(SampledLoop(f"full plant: {names[j]} + estimator {label}", fsw.frame_dt, plant,
-                                     [ctrls[j]]))
-    return loops
-
-
-def predicted_jitter(designs: Designs, estimator: UplinkEstimator | None, case: str, noise_psd_urad2_per_hz: float,
-                     scale: float = 1.0, n: int = 20000) -> list[dict]:
-    """Linear prediction of the frame-mean uplink jitter per axis, raw centroid or with the estimator.
-
-    With ``y = G v + d``, the measurement ``z = y + eta``, the estimate ``F_z z + F_v v`` (``F_z = 1,
-    F_v = 0`` without estimator) and ``v = -sign C(estimate)``, the spot error is
-    ``H_d d + H_eta eta`` with ``H_eta = -sign G C F_z / (1 + L)``, ``H_d = 1 + H_eta`` and ``L = sign C
-    (F_z G + F_v)``.  ``d`` has the case's basebody PSD through the isolator and the frame's moving
-    average (aliasing ignored), ``eta`` the white centroid noise.  The estimator is frozen at each bank
-    model in turn.
-
-    Returns
-    -------
-    list of dict
-        Per axis (pitch/y, yaw/x): ``axis``, and per variant (``"raw"`` and each bank model's label)
-        ``{"total_urad", "noise_urad", "disturbance_urad"}``.
-    """
-    from ..environment import disturbance_psd
-    from .design import uplink_command_path
-
-    pm, lc, uc = designs.config.plant, designs.config.local, designs.config.uplink
-    K_OS = pm.optical_gain
-    fN = 0.5 / designs.frame_dt
-    f = np.linspace(0.0, fN, n + 1)[1:]
-    h, N = designs.h, designs.steps_per_frame
-    avg = np.abs(np.sin(np.pi * f * N * h) / (N * np.sin(np.pi * f * h)))
-    S_eta = noise_psd_urad2_per_hz * 1e-12 * K_OS ** 2  # px^2/Hz
-    out = []
-    for ia, ((name, j, _, sign), ctrl, csign) in enumerate(zip(UplinkEstimator.AXES, designs.uplink,
-                                                               designs.uplink_sign)):
-        J, k_umb, c = pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], lc.damping_rotation[j]
-        Tiso = isolator_transmissibility(f, J, k_umb, c, lc.damping_pole_hz, lc.position_bandwidth_hz)
-        S_d = K_OS ** 2 * np.abs(Tiso * avg) ** 2 * disturbance_psd(case, f, scale=scale)
-        A, B, C, _ = uplink_command_path(J, k_umb, designs.local[3 + j], K_OS, h, N, uc.latency_steps)
-        G = sign * _system_freqresp((A, B, C, np.zeros((1, 1))), f, designs.frame_dt)[0]
-        Cz = csign * ctrl.freqresp_d(f)
-        variants = [("raw", np.ones_like(G), np.zeros_like(G))]
-        if estimator is not None:
-            for g, flt in zip(estimator.intensities, estimator.axes[ia].filters):
-                Fz, Fv = flt.freqresp(f)
-                variants.append((f"x{g:.3g}", Fz, Fv))
-        row = {"axis": name}
-        for label, Fz, Fv in variants:
-            L = Cz * (Fz * G + Fv)
-            H_eta = -G * Cz * Fz / (1.0 + L)
-            H_d = 1.0 + H_eta
-            to_urad2 = 1e12 / K_OS ** 2
-            var_n = float(trapezoid(np.abs(H_eta) ** 2 * S_eta, f)) * to_urad2
-            var_d = float(trapezoid(np.abs(H_d) ** 2 * S_d, f)) * to_urad2
-            row[label] = {"total_urad": math.sqrt(var_n + var_d), "noise_urad": math.sqrt(var_n),
-                          "disturbance_urad": math.sqrt(var_d)}
-        out.append(row)
-    return out
-
-
-def estimator_margins_report(config: ControlConfig, h: float = 1e-3, steps_per_frame: int = 10,
-                             full_plant: bool = True) -> str:
-    """Markdown table of the uplink loops' margins with the estimator in the loop (docs/estimation.md)."""
-    from .design import design_controllers
-
-    d = design_controllers(config, h, steps_per_frame)
-    est = UplinkEstimator(config, d)
-    rows = [("design model", lp) for lp in estimator_loops(d, est)]
-    if full_plant:
-        try:
-            from .. import _core
-            from .flight import FlightSoftware
-
-            plant = _core.transceiver.Plant(_core.transceiver.PlantParams())
-
-            class _Idle:
-                def layout(self, mode, u, dn):
-                    return np.full(64, -1, np.int32), np.full(64, -1, np.int32)
-
-                def process(self, *args):  # pragma: no cover - never called
-                    raise AssertionError
-
-            fsw = FlightSoftware(config, np.asarray(plant.K_pose()), np.asarray(plant.K_vcf()), h, steps_per_frame,
-                                 _Idle())
-            rows += [("pysim._core linearisation", lp) for lp in full_plant_estimator_loops(fsw)]
-        except ImportError:
-            pass
-    lines = ["| plant | loop | crossover [Hz] | gain margin [dB] | lower gain margin [dB] | phase margin [deg] | "
-             "closed loop stable |", "|---|---|---|---|---|---|---|"]
-    for where, lp in rows:
-        m: Margins = lp.margins(n=4000)
-        fc = ", ".join(f"{x:.3g}" for x in m.crossover_hz)
-        lines.append(f"| {where} | {lp.name.replace('full plant: ', '')} | {fc} | {m.gain_margin_db:.1f} | "
-                     f"{m.lower_gain_margin_db:.1f} | {m.phase_margin_deg:.1f} | "
-                     f"{'yes' if lp.is_stable() else 'NO'} |")
-    return "\n".join(lines)

@@ -1,6 +1,6 @@
-"""Discrete filters made from continuous designs, and loop-margin tools.
+"""Discrete filters made from continuous designs (the margin tools are in :mod:`pysim.control.analysis`).
 
-A controller here *is* its design (STYLE.md, after python-control's ``sample(Ts, 'tustin', prewarp)``):
+A controller here *is* its design (after python-control's ``sample(Ts, 'tustin', prewarp)``):
 a :class:`DiscreteFilter` keeps the continuous zeros, poles and gain it was made from, the discrete
 zeros, poles and gain that Tustin's rule with prewarping gives, and the second-order sections that run
 them.  Tests compute margins from the same object that the flight software steps.
@@ -13,18 +13,13 @@ exactly at ``w_p``.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 from scipy import signal
 
-__all__ = [
-    "DiscreteFilter",
-    "Margins",
-    "bessel_profile",
-    "loop_margins",
-    "tustin_constant",
-]
+from ..constants import TWO_PI
+
+__all__ = ["DiscreteFilter", "bessel_profile", "tustin_constant"]
 
 
 def tustin_constant(dt: float, prewarp_hz: float | None) -> float:
@@ -46,7 +41,7 @@ def tustin_constant(dt: float, prewarp_hz: float | None) -> float:
         raise ValueError(f"tustin_constant: dt={dt!r}, expected a finite sample interval > 0 s")
     if prewarp_hz is None:
         return 2.0 / dt
-    w_p = 2.0 * math.pi * prewarp_hz
+    w_p = TWO_PI * prewarp_hz
     if not (0.0 < w_p * dt / 2.0 < math.pi / 2.0):
         raise ValueError(
             f"tustin_constant: prewarp_hz={prewarp_hz!r}, expected 0 < prewarp < Nyquist = {0.5 / dt} Hz"
@@ -109,6 +104,7 @@ class DiscreteFilter:
         self._set_sections(sos)
 
     def _set_sections(self, sos) -> None:
+        """Store the second-order sections as plain floats and zero the state."""
         self.sos = np.asarray(sos, dtype=float).reshape(-1, 6)
         # Flat lists of plain floats: the per-call work is then a few multiply-adds per section.
         self._sec = [tuple(float(v) for v in (s[0], s[1], s[2], s[4], s[5])) for s in self.sos]
@@ -198,18 +194,6 @@ class DiscreteFilter:
         self.y = x
         return x
 
-    def get_state(self) -> tuple:
-        """Return a copy of the internal state (for hold/restore and repeatability checks)."""
-        return (tuple(self._st), self.y)
-
-    def set_state(self, state: tuple) -> None:
-        """Restore a state returned by :meth:`get_state`."""
-        st, y = state
-        if len(st) != len(self._st):
-            raise ValueError(f"{self.name}: state of length {len(st)}, expected {len(self._st)}")
-        self._st = [float(v) for v in st]
-        self.y = float(y)
-
     # ------------------------------------------------------------------------------------ analysis
     @property
     def order(self) -> int:
@@ -291,6 +275,7 @@ class DiscreteFilter:
 
 
 def _zpk_eval(zpk, x) -> np.ndarray:
+    """``k prod(x - z) / prod(x - p)`` at the points ``x``."""
     z, p, k = zpk
     x = np.asarray(x, dtype=complex)
     num = np.full(x.shape, k, dtype=complex)
@@ -326,93 +311,3 @@ def bessel_profile(order: int, bandwidth_hz: float, dt: float, name: str = "bess
     w = 2 * np.pi * bandwidth_hz
     z, p, k = signal.bessel(order, w, btype="low", analog=True, output="zpk", norm="mag")
     return DiscreteFilter(z, p, k, dt, prewarp_hz=bandwidth_hz, name=name)
-
-
-@dataclass(frozen=True)
-class Margins:
-    """Stability margins of an open loop ``L`` (negative feedback ``1 + L``).
-
-    Attributes
-    ----------
-    gain_margin_db : float
-        Smallest factor (dB) by which the gain may *rise* before the loop crosses -1: over the
-        phase crossovers where ``|L| < 1``; ``inf`` if there are none.
-    lower_gain_margin_db : float
-        Smallest factor (dB) by which the gain may *fall* (conditionally stable loops): over the phase
-        crossovers where ``|L| > 1``; ``inf`` if there are none.
-    phase_margin_deg : float
-        Smallest angular distance [deg] of ``L`` from -1 over all gain crossovers (0 to 180).  It does
-        not tell a stable loop from an unstable one: check the closed-loop poles for that.
-    crossover_hz : tuple of float
-        Gain crossover frequencies [Hz].
-    phase_crossover_hz : tuple of float
-        Frequencies [Hz] where ``L`` crosses the negative real axis.
-    """
-
-    gain_margin_db: float
-    lower_gain_margin_db: float
-    phase_margin_deg: float
-    crossover_hz: tuple
-    phase_crossover_hz: tuple
-
-
-def loop_margins(f_hz, L) -> Margins:
-    """Gain and phase margins from an open-loop frequency response on a dense grid.
-
-    Parameters
-    ----------
-    f_hz : array_like
-        Increasing frequencies [Hz]; dense enough that ``L`` changes phase by much less than 180 deg
-        between neighbours.
-    L : array_like of complex
-        Open-loop response at ``f_hz``.
-
-    Returns
-    -------
-    Margins
-    """
-    f = np.asarray(f_hz, dtype=float)
-    L = np.asarray(L, dtype=complex)
-    if f.ndim != 1 or f.shape != L.shape or f.size < 3 or np.any(np.diff(f) <= 0):
-        raise ValueError("loop_margins: expected 1-D increasing f_hz and L of the same length")
-    mag = np.abs(L)
-    logm = np.log(mag)
-    phase = np.unwrap(np.angle(L))
-    lf = np.log(f)
-    # Gain crossovers: |L| = 1, interpolated in log-log.
-    gc, pms = [], []
-    idx = np.nonzero(np.sign(logm[:-1]) * np.sign(logm[1:]) < 0)[0]
-    for i in idx:
-        t = logm[i] / (logm[i] - logm[i + 1])
-        fc = math.exp(lf[i] + t * (lf[i + 1] - lf[i]))
-        ph = phase[i] + t * (phase[i + 1] - phase[i])
-        # Angular distance of L from -1 at the crossover; whether the loop is stable (the sign of the
-        # encirclements) is checked separately from the closed-loop poles.
-        wrapped = (math.degrees(ph) + 180.0) % 360.0 - 180.0
-        pm = 180.0 - abs(wrapped)
-        gc.append(fc)
-        pms.append(pm)
-    # Phase crossovers: L crosses the negative real axis (imaginary part changes sign with Re < 0).
-    pc, gms_up, gms_low = [], [], []
-    im = L.imag
-    idx = np.nonzero(np.sign(im[:-1]) * np.sign(im[1:]) < 0)[0]
-    for i in idx:
-        t = im[i] / (im[i] - im[i + 1])
-        re = L.real[i] + t * (L.real[i + 1] - L.real[i])
-        if re >= 0:
-            continue
-        fp = math.exp(lf[i] + t * (lf[i + 1] - lf[i]))
-        lm = logm[i] + t * (logm[i + 1] - logm[i])
-        pc.append(fp)
-        g_db = 20.0 * lm / math.log(10.0)
-        if g_db < 0:
-            gms_up.append(-g_db)
-        else:
-            gms_low.append(g_db)
-    return Margins(
-        gain_margin_db=min(gms_up) if gms_up else math.inf,
-        lower_gain_margin_db=min(gms_low) if gms_low else math.inf,
-        phase_margin_deg=min(pms) if pms else math.inf,
-        crossover_hz=tuple(gc),
-        phase_crossover_hz=tuple(pc),
-    )

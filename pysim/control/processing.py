@@ -1,53 +1,204 @@
-"""The detector processing as the flight software sees it: one object passed in.
+"""The detector processing as the flight software runs it: its configuration, the frame and the binding.
 
-The flight software needs two things from the processing (developer "det"'s C++ code in
-``pysim._core``, paper sections 3.1, 3.2, 3.4):
+* :class:`ProcessingConfig` is the ``[processing]`` table (``pysim._core.processing.Config``,
+  docs/processing.md), written with :func:`pysim.schema.param`.
+* :class:`Frame` is one detector readout, allocated once and filled in place by the master: the
+  counters ``U, V, S`` (``READ_PIXELS`` each, in the window order of docs/fmus.md: index
+  ``16 k + 4 i + j`` for window k, row i, column j), the window corners ``x0, y0`` it was read with
+  and ``mode``, the mode those windows were laid out for.
+* :class:`DetectorProcessing` binds ``pysim._core.processing.Processor`` (paper sections 3.1, 3.2,
+  3.4) to the flight software.
 
-* ``layout(mode, uplink_ref, downlink_ref) -> (x0, y0)``: the 64 subwindow top-left columns and rows
-  (int arrays; ``x0 < 0`` switches a window off) for mode 1 (fixed array), 2 (odd array centred on the
-  rounded uplink reference) or 3 (one uplink and one downlink window);
-* ``process(U, V, S, x0, y0, mode) -> result``: a frame's counters (ICD pixel order) read with that
-  layout, giving at least ``result.uplink_valid`` (bool: the frame's overall flag, eq. 30 in mode 1,
-  eq. 32 in modes 2-3, *before* any multi-frame AND, which the mode commander applies),
-  ``result.uplink_centroid`` (2 floats, px, whole-array coordinates, eqs 31/33) and
-  ``result.downlink_centroid`` (2 floats, px); optionally ``result.downlink_valid`` (bool).
+The processing interface (:class:`~pysim.control.FlightSoftware` calls nothing else, so a test may
+pass any object that has it):
 
-An optional ``reset()`` is called by :meth:`FlightSoftware.reset`.
+``reset()``
+    Forget the background estimate and the trigger state (start of a run).
+``layout(mode, uplink_ref, downlink_ref) -> (x0, y0)``
+    The 64 subwindow top-left columns and rows (int32; ``x0 < 0`` switches a window off) for mode 1
+    (fixed grid), 2 (odd array centred on the rounded uplink reference) or 3 (one uplink and one
+    downlink window).
+``process(frame) -> result``
+    One :class:`Frame`, processed in ``frame.mode``; ``result.uplink_valid`` (the frame's overall flag,
+    eq. 30 in mode 1, eq. 32 in modes 2-3, *before* any multi-frame AND, which the mode commander
+    applies), ``result.uplink_centroid`` (2 floats, px, whole-array coordinates, eqs 31/33),
+    ``result.downlink_valid`` and ``result.downlink_centroid`` (2 floats, px).  The result may be
+    the same object every frame, overwritten by the next call: read it before the next frame.
 """
 from __future__ import annotations
 
-from dataclasses import dataclass, field
-from typing import Protocol, runtime_checkable
+from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Processing", "ProcessingResult", "check_processing"]
+from ..constants import N_WINDOWS, READ_PIXELS
+from ..schema import param
+
+__all__ = ["DetectorProcessing", "Frame", "ProcessingConfig", "core_config"]
 
 
 @dataclass
-class ProcessingResult:
-    """A frame's processing output in the form the flight software reads."""
+class ProcessingConfig:
+    """[processing] the detector processing (pysim._core.processing.Config, docs/processing.md).
 
-    uplink_valid: bool = False
-    uplink_centroid: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  #: [px] (x, y)
-    downlink_valid: bool = False
-    downlink_centroid: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  #: [px] (x, y)
+    The multi-frame AND of section 3.1 is the mode commander's (``control.commander.and_samples``):
+    the processing itself runs with ``and_samples = 1`` so that the AND is applied once.
+    """
+
+    statistic: str = param("square-law", "per-pixel statistic W: U^2 + V^2 or U^2 + V^2 - 2 S (sec. 2.5)",
+                           choices=("square-law", "background-robust"))
+    threshold: str = param("chi-square", "eq. 22 threshold: the paper's Gaussian approximation, the "
+                           "chi-square it approximates, or the exact Poisson distribution",
+                           choices=("gaussian", "chi-square", "exact-poisson"))
+    pfa: float = param(1e-4, "design false-alarm probability per window and frame", lo=0.0, lo_open=True,
+                       hi=0.5)
+    min_threshold: float = param(1.0, "floor of the threshold gamma", "counts^2", lo=0.0, hi=1e12)
+    schmitt: bool = param(False, "Schmitt trigger on the detection statistic (sec. 3.1 option)")
+    schmitt_release_pfa: float = param(0.5, "the Schmitt trigger releases below the threshold of this PFA",
+                                       lo=0.0, lo_open=True, hi=1.0)
+    mode2_size: int = param(3, "odd n: mode 2 uses an n x n array of windows (sec. 3.4: 3)", lo=1, hi=7)
+    mode2_weighting: str = param("z", "eq. 33 weights: Z(k) (pooled centroid) or equal",
+                                 choices=("z", "equal"))
+    track_window: int = param(4, "mode 3 uplink window side, 4 or 2 (sec. 5 future work)", "px",
+                              choices=(2, 4))
+    mode3_background_windows: int = param(0, "spare mode 1 windows read in mode 3 for the background",
+                                          lo=0, hi=62)
+    background_mode: str = param("global", "background estimate for the thresholds: one global, or "
+                                 "per window", choices=("global", "local"))
+    background_init: float = param(-1.0, "initial background estimate; < 0: from the first frame",
+                                   "counts/pixel/frame", lo=-1.0, hi=1e12)
+    background_gain: float = param(1.0, "per-frame smoothing gain of the background estimate",
+                                   lo=0.0, lo_open=True, hi=1.0)
+    downlink_subtract_background: bool = param(False, "subtract the background from S in the downlink "
+                                               "centroid (paper: plain S)")
+    downlink_detect_sigma: float = param(5.0, "downlink valid when its window's excess S exceeds this many "
+                                         "Poisson sigmas of the background", lo=0.0, hi=1e3)
+    centroid_statistic: str = param("detection", "mode 3 uplink centroid statistic: the detection statistic "
+                                    "W, or the linear statistic on the tracked beacon phase once locked (sec. 5 "
+                                    "future work; use with track_window = 2, docs/processing.md)",
+                                    choices=("detection", "phase-locked"))
+    phase_loop_order: int = param(2, "order of the beacon-phase tracking loop (2 also follows a clock-rate "
+                                  "offset)", choices=(1, 2))
+    phase_loop_bandwidth: float = param(1.0, "one-sided noise bandwidth of the phase tracker", "Hz", lo=0.0,
+                                        lo_open=True, hi=5.0)
+    phase_lock_max_error: float = param(0.1, "lock when the predicted phase-error std is below this", "slots",
+                                        lo=0.0, lo_open=True, hi=1.0)
+    phase_hold_frames: int = param(100, "frames without a flagged window before the phase tracker restarts",
+                                   "frames", lo=1, hi=1000000)
+    phase_min_snr: float = param(1.0, "a locked frame keeps W unless its window's sum of the linear statistic "
+                                 "exceeds this many sigmas", lo=0.0, hi=1e6)
 
 
-@runtime_checkable
-class Processing(Protocol):
-    """Interface of the processing object handed to :class:`~pysim.control.FlightSoftware`."""
+class Frame:
+    """One detector readout, allocated once and filled in place (the master owns it).
 
-    def layout(self, mode: int, uplink_ref, downlink_ref):  # pragma: no cover - protocol
-        ...
+    Attributes
+    ----------
+    U, V, S : ndarray (READ_PIXELS,) of float64
+        Counters of the readable pixels (index ``16 k + 4 i + j`` for window k, row i, column j).
+    x0, y0 : ndarray (N_WINDOWS,) of int32
+        The window layout the frame was read with (``x0 < 0``: window off).
+    mode : int
+        The mode that layout was made for (:attr:`Commands.window_mode` when the windows were
+        latched at the start of the frame's integration): the processing runs in this mode.
+    """
 
-    def process(self, U, V, S, x0, y0, mode: int):  # pragma: no cover - protocol
-        ...
+    __slots__ = ("U", "V", "S", "x0", "y0", "mode")
+
+    def __init__(self) -> None:
+        self.U = np.zeros(READ_PIXELS)
+        self.V = np.zeros(READ_PIXELS)
+        self.S = np.zeros(READ_PIXELS)
+        self.x0 = np.full(N_WINDOWS, -1, dtype=np.int32)
+        self.y0 = np.full(N_WINDOWS, -1, dtype=np.int32)
+        self.mode = 1
+
+    def __repr__(self) -> str:
+        return f"Frame(mode={self.mode}, sum S={float(self.S.sum()):g})"
 
 
-def check_processing(processing) -> None:
-    """Raise TypeError unless ``processing`` has callable ``layout`` and ``process`` methods."""
-    for name in ("layout", "process"):
-        if not callable(getattr(processing, name, None)):
-            raise TypeError(f"processing = {processing!r}: expected an object with a {name}() method "
-                            "(see pysim.control.processing)")
+#: [processing] string values -> the names of pysim._core.processing's enums.
+_ENUMS = {
+    "statistic": ("Statistic", {"square-law": "SquareLaw", "background-robust": "BackgroundRobust"}),
+    "threshold": ("ThresholdMethod", {"gaussian": "Gaussian", "chi-square": "ChiSquare",
+                                      "exact-poisson": "ExactPoisson"}),
+    "mode2_weighting": ("Mode2Weighting", {"z": "Z", "equal": "Equal"}),
+    "background_mode": ("BackgroundMode", {"global": "Global", "local": "Local"}),
+    "centroid_statistic": ("CentroidStatistic", {"detection": "Detection", "phase-locked": "PhaseLocked"}),
+}
+
+
+def core_config(config: ProcessingConfig, frame_time: float | None = None):
+    """``pysim._core.processing.Config`` from a :class:`ProcessingConfig`.
+
+    Parameters
+    ----------
+    config : ProcessingConfig
+        The ``[processing]`` table.
+    frame_time : float, optional
+        [s] time between frames (h x steps_per_frame), for the phase tracker's loop bandwidth.
+
+    Returns
+    -------
+    pysim._core.processing.Config
+        With ``and_samples = 1``: the 3-sample AND of section 3.1 is the mode commander's
+        (``control.commander.and_samples``), so it is applied once.
+
+    Raises
+    ------
+    ValueError
+        If the C++ check rejects the configuration.
+    """
+    from .. import _core
+
+    P = _core.processing
+    c = P.Config()
+    for name, value in vars(config).items():
+        if name in _ENUMS:
+            enum, names = _ENUMS[name]
+            value = getattr(getattr(P, enum), names[value])
+        setattr(c, name, value)
+    c.and_samples = 1
+    if frame_time is not None:
+        c.frame_time = frame_time
+    problem = c.check()
+    if problem:
+        raise ValueError(f"[processing]: {problem}")
+    return c
+
+
+class DetectorProcessing:
+    """The C++ detector processing (``pysim._core.processing.Processor``) with the interface above.
+
+    Parameters
+    ----------
+    config : ProcessingConfig
+        The ``[processing]`` table.
+    frame_time : float
+        [s] time between frames, for the phase tracker.
+
+    Notes
+    -----
+    :meth:`process` hands the frame's arrays to C++ without copies and returns the processor's own
+    result object (``pysim._core.processing.FrameResult``: read-only properties and read-only numpy
+    views), the same object every frame.
+    """
+
+    def __init__(self, config: ProcessingConfig, frame_time: float):
+        from .. import _core
+
+        self.config = config
+        self.processor = _core.processing.Processor(core_config(config, frame_time))
+        self._process = self.processor.process
+
+    def reset(self) -> None:
+        """Forget the background estimate and the trigger state (start of a run)."""
+        self.processor.reset()
+
+    def layout(self, mode: int, uplink_ref, downlink_ref) -> tuple[np.ndarray, np.ndarray]:
+        """(x0, y0) of the 64 windows for ``mode`` around the (rounded) references [px]."""
+        return self.processor.layout(int(mode), uplink_ref, downlink_ref)
+
+    def process(self, frame: Frame):
+        """Process one frame in ``frame.mode``; returns the processor's (reused) result object."""
+        return self._process(frame.U, frame.V, frame.S, frame.x0, frame.y0, frame.mode)

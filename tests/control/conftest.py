@@ -7,16 +7,25 @@ real controllers and commander against an independent implementation of the dyna
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import numpy as np
 import pytest
 from scipy.linalg import expm
 
-from pysim.control import ControlConfig, FlightSoftware, Frame, ProcessingResult
+from pysim.constants import WINDOW_PX as WIN
+from pysim.control import ControlConfig, FlightSoftware, Frame
+from pysim.control.analysis import environment_disturbance_psd
 
-ARRAY = 128
-WIN = 4
+
+@dataclass
+class ProcessingResult:
+    """A frame's processing output as the flight software reads it (the fakes' result)."""
+
+    uplink_valid: bool = False
+    uplink_centroid: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  #: [px] (x, y)
+    downlink_valid: bool = False
+    downlink_centroid: np.ndarray = field(default_factory=lambda: np.full(2, np.nan))  #: [px] (x, y)
 
 
 class FakeProcessing:
@@ -72,7 +81,8 @@ class FakeProcessing:
                 return True
         return False
 
-    def process(self, U, V, S, x0, y0, mode):
+    def process(self, frame):
+        x0, y0, mode = frame.x0, frame.y0, frame.mode
         self.calls.append(mode)
         up, dn = self.pending
         self.n_frames += 1
@@ -187,7 +197,8 @@ def run_closed_loop(cfg, n_steps, uplink_offset, sigma_px=0.0, seed=0, base_amp=
     plant = ToyPlant(cfg, h, seed=seed + 1, base_amp=base_amp)
     proc = FakeProcessing(sigma_px=sigma_px, seed=seed)
     proc.drop = set(drop)
-    fsw = FlightSoftware(cfg, plant.K_pose, plant.K_vcf, h, spf, proc)
+    psd = environment_disturbance_psd(cfg) if cfg.uplink.estimator != "none" else None
+    fsw = FlightSoftware(cfg, plant.K_pose, plant.K_vcf, h, spf, proc, disturbance_psd=psd)
     fsw.reset(guess)
     plant.reset(uplink_offset)
     rec = {name: np.zeros((n_steps, 2)) for name in ("up", "dn", "up_ref", "dn_ref", "up_est")}
@@ -195,13 +206,14 @@ def run_closed_loop(cfg, n_steps, uplink_offset, sigma_px=0.0, seed=0, base_amp=
     rec["laser"] = np.zeros(n_steps, dtype=bool)
     acc_up = np.zeros(2)
     acc_dn = np.zeros(2)
-    frame = None
-    dummy = np.zeros(1024)
+    frame = Frame()  # counters stay zero: the fake processing reads only the windows and the truth
+    due = None
     frame_up, frame_ref, frame_mode = [], [], []
     for k in range(n_steps):
-        cmd = fsw.step(k, plant.lvdt(), plant.g[:, 0], plant.g[:, 1], frame)
-        frame = None
-        x0, y0 = cmd.window_x0.copy(), cmd.window_y0.copy()
+        cmd = fsw.step(k, plant.lvdt(), plant.g[:, 0], plant.g[:, 1], due)
+        due = None
+        # The windows in force at the frame's end (this harness latches them every step).
+        frame.x0[:], frame.y0[:], frame.mode = cmd.window_x0, cmd.window_y0, cmd.window_mode
         plant.step(cmd.voicecoil_f, cmd.gimbal_tau, cmd.fsm_tau)
         up, dn = plant.spots()
         acc_up += up
@@ -213,14 +225,14 @@ def run_closed_loop(cfg, n_steps, uplink_offset, sigma_px=0.0, seed=0, base_amp=
             frame_ref.append(cmd.uplink_ref.copy())
             frame_mode.append(cmd.mode)
             proc.pending = (acc_up / spf if visible else None, acc_dn / spf if lit else None)
-            frame = Frame(dummy, dummy, dummy, x0, y0)
+            due = frame
             acc_up[:] = 0.0
             acc_dn[:] = 0.0
         rec["up"][k] = up
         rec["dn"][k] = dn
         rec["up_ref"][k] = cmd.uplink_ref
         rec["dn_ref"][k] = cmd.downlink_ref
-        rec["up_est"][k] = cmd.uplink_est
+        rec["up_est"][k] = cmd.uplink_centroid
         rec["mode"][k] = cmd.mode
         rec["laser"][k] = cmd.downlink_on
     rec["frame_up"] = np.array(frame_up)

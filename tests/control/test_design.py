@@ -9,16 +9,15 @@ import numpy as np
 import pytest
 
 from pysim.control import ControlConfig
-from pysim.control.design import (
-    _platform_axis_fast,
-    design_controllers,
-    downlink_controller,
+from pysim.control.analysis import (
+    design_loops,
     downlink_loop,
     eq24_25_response,
-    lift_to_frame,
+    local_loops,
+    platform_axis_fast,
     uplink_command_path,
-    uplink_plant_continuous,
 )
+from pysim.control.design import design_controllers, downlink_controller, lift_to_frame, uplink_plant_continuous
 
 H = 1e-3
 SPF = 10
@@ -32,7 +31,7 @@ def designs():
 
 
 def _loops(designs):
-    return {lp.name: lp for lp in designs.all_loops()}
+    return {lp.name: lp for lp in design_loops(designs)}
 
 
 @pytest.mark.parametrize("name", ["local x", "local y", "local z", "local theta_x", "local theta_y",
@@ -53,7 +52,7 @@ def test_margins_detect_an_unstable_gain(designs):
     loop = _loops(designs)["uplink pitch"]
     gm = loop.margins().gain_margin_db
     ctrl = loop.controllers[0]
-    from pysim.control.filters import DiscreteFilter
+    from pysim.control import DiscreteFilter
 
     hot = DiscreteFilter.cascade([DiscreteFilter([], [], 10 ** ((gm + 6.0) / 20), ctrl.dt), ctrl])
     bad = dataclasses.replace(loop, controllers=[hot])
@@ -81,16 +80,29 @@ def test_uplink_closed_loop_bandwidth(designs):
 
 
 def test_uplink_extra_gain_near_0p04_hz(designs):
-    """The lag-lead adds gain around 0.04 Hz (paper sec. 3.3): at least 15 dB there, and the loop then
-    rejects the basebody disturbance band (0.01-0.03 Hz) by more than 60 dB."""
+    """The lag-lead adds gain around 0.04 Hz (paper sec. 3.3): the compensator's own discrete response there
+    is above the same design without the boost (boost_ratio = 1) by the lag-lead's gain relative to its gain
+    at the crossover (where the design normalises), at least 15 dB at 0.04 Hz, and the loop then rejects
+    the basebody disturbance band (0.01-0.03 Hz) by more than 60 dB."""
     cfg = ControlConfig()
-    loop = _loops(designs)["uplink pitch"]
-    ctrl = loop.controllers[0]
+    uc = cfg.uplink
+    plain = design_controllers(dataclasses.replace(cfg, uplink=dataclasses.replace(uc, boost_ratio=1.0)), H, SPF)
     f = np.array([0.01, 0.02, 0.03, 0.04])
-    boost = np.abs((2j * np.pi * f + 2 * np.pi * cfg.uplink.boost_zero_hz)
-                   / (2j * np.pi * f + 2 * np.pi * cfg.uplink.boost_zero_hz / cfg.uplink.boost_ratio))
-    assert boost[-1] > 10 ** (15 / 20)
-    assert np.all(np.abs(ctrl.freqresp_d(f)) > 0)
+    w_b = 2 * np.pi * uc.boost_zero_hz
+
+    def lag_lead(f_hz):
+        s = 2j * np.pi * f_hz
+        return np.abs((s + w_b) / (s + w_b / uc.boost_ratio))
+
+    for i in range(2):
+        ctrl, ref = designs.uplink[i], plain.uplink[i]
+        # Tustin prewarped at the crossover: the discrete response at f is the design's at the warped f.
+        f_w = uc.crossover_hz / np.tan(np.pi * uc.crossover_hz * ctrl.dt) * np.tan(np.pi * f * ctrl.dt)
+        predicted = lag_lead(f_w) / lag_lead(np.array(uc.crossover_hz))
+        gain = np.abs(ctrl.freqresp_d(f) / ref.freqresp_d(f))
+        np.testing.assert_allclose(gain, predicted, rtol=1e-6)
+        assert 20 * np.log10(gain[-1]) > 15.0
+    loop = _loops(designs)["uplink pitch"]
     S = np.abs(1 / (1 + loop.open_loop(f)))
     assert np.all(20 * np.log10(S[:3]) < -60.0)
 
@@ -98,7 +110,7 @@ def test_uplink_extra_gain_near_0p04_hz(designs):
 def test_discrete_loops_follow_continuous_design_below_crossover(designs):
     """Discretisation and lifting keep the loop the continuous design intended: within 5 % in magnitude
     and 5 deg in phase up to the crossover (beyond it the frame hold departs from exp(-s tau))."""
-    for loop in designs.uplink_loops() + designs.downlink_loops():
+    for loop in [lp for lp in design_loops(designs) if lp.name.startswith(("uplink", "downlink"))]:
         f = np.logspace(-3, math.log10(3.0), 200)
         Ld = loop.open_loop(f)
         Lc = loop.continuous(f)
@@ -111,7 +123,7 @@ def test_local_damping_collapses_the_umbilical_resonance():
     damping c = 0.1 N m s/rad every closed-loop pole of a rotational axis is well damped (zeta >= 0.7)."""
     cfg = ControlConfig()
     d = design_controllers(cfg, H, SPF)
-    for loop in d.local_loops()[3:]:
+    for loop in local_loops(d)[3:]:
         poles = loop.closed_loop_poles().astype(complex)
         poles = poles[np.abs(poles) > 1e-9]  # padding states of first-order sections sit at z = 0
         s = np.log(poles) / H  # continuous equivalents
@@ -121,7 +133,7 @@ def test_local_damping_collapses_the_umbilical_resonance():
         assert np.min(zeta) >= 0.7, (loop.name, slow, zeta)
     no_damp = dataclasses.replace(cfg, local=dataclasses.replace(cfg.local, damping_rotation=(0.0, 0.0, 0.0)))
     d0 = design_controllers(no_damp, H, SPF)
-    poles = d0.local_loops()[3].closed_loop_poles()
+    poles = local_loops(d0)[3].closed_loop_poles()
     assert np.max(np.abs(poles)) == pytest.approx(1.0, abs=1e-9)  # undamped oscillator on the unit circle
 
 
@@ -131,7 +143,7 @@ def test_lifted_model_matches_brute_force_simulation():
     d = design_controllers(cfg, H, SPF)
     pm = cfg.plant
     for latency in (0, 1, 4):
-        Af, Bf, Hf = _platform_axis_fast(pm.platform_inertia[0], pm.umbilical_rot_stiffness[0], d.local[3], H,
+        Af, Bf, Hf = platform_axis_fast(pm.platform_inertia[0], pm.umbilical_rot_stiffness[0], d.local[3], H,
                                          pm.optical_gain)
         A, B, C, D = lift_to_frame(Af, Bf, Hf, SPF, latency)
         rng = np.random.default_rng(latency)

@@ -12,13 +12,14 @@ import pytest
 from scipy.integrate import trapezoid
 from scipy.linalg import eigh, expm
 
+from pysim.constants import ARRAY_PX, K_OS
 from pysim.control import ControlConfig, FlightSoftware, config_from_dict, design_controllers, validate
+from pysim.control import analysis as A
 from pysim.control import estimator as E
-from pysim.control.design import uplink_command_path
+from pysim.control.analysis import environment_disturbance_psd, uplink_command_path, uplink_loops
 
 H = 1e-3  # [s] step
 SPF = 10  # steps per frame
-K_OS = 125000.0  # [px/rad]
 
 
 def _cfg(kind: str = "kalman", latency: int = 1, **est) -> ControlConfig:
@@ -29,7 +30,7 @@ def _cfg(kind: str = "kalman", latency: int = 1, **est) -> ControlConfig:
 
 def _estimator(cfg):
     d = design_controllers(cfg, H, SPF)
-    return d, E.UplinkEstimator(cfg, d)
+    return d, E.UplinkEstimator(cfg, d, environment_disturbance_psd(cfg))
 
 
 # ------------------------------------------------------------------------------ configuration
@@ -38,14 +39,21 @@ def test_default_is_the_raw_loop_and_bad_values_name_the_key(fake_processing):
     assert cfg.uplink.estimator == "none"
     fsw = FlightSoftware(cfg, np.eye(6), np.eye(6), H, SPF, fake_processing())
     assert fsw.estimator is None
+    # The disturbance model is data: required (naming the key) only with an estimator.
+    with pytest.raises(ValueError, match="control.estimator.disturbance_case = 'mro-orbit-highrate': the "
+                                         "estimator needs its basebody PSD as data"):
+        FlightSoftware(_cfg("mmae"), np.eye(6), np.eye(6), H, SPF, fake_processing())
     cfg = config_from_dict({"uplink": {"estimator": "mmae"}, "estimator": {"mmae_models": 3}})
     assert cfg.uplink.estimator == "mmae" and cfg.estimator.mmae_models == 3
     with pytest.raises(ValueError, match="control.uplink.estimator = 'kalmann': expected one of 'none', 'kalman', "
                                          "'mmae'"):
         config_from_dict({"uplink": {"estimator": "kalmann"}})
-    with pytest.raises(ValueError, match="control.estimator.disturbance_case = 'mars'"):
-        config_from_dict({"estimator": {"disturbance_case": "mars"}})
-    with pytest.raises(ValueError, match="control.estimator.model_order = 5: expected an integer >= 2 and <= 4"):
+    # A plain key: the scenario checks it against the environment's cases; the PSD must have motion.
+    assert config_from_dict({"estimator": {"disturbance_case": "mars"}}).estimator.disturbance_case == "mars"
+    with pytest.raises(ValueError, match="control.estimator.disturbance_case = 'mro-orbit-highrate': its PSD "
+                                         "has no finite motion"):
+        E.UplinkEstimator(_cfg(), design_controllers(_cfg(), H, SPF), lambda f: np.zeros_like(f))
+    with pytest.raises(ValueError, match=r"control.estimator.model_order = 5: expected an integer in \[2, 4\]"):
         validate(_cfg(model_order=5))
     with pytest.raises(ValueError, match="control.estimator.fit_hz = 30.0: expected below half the Nyquist"):
         validate(_cfg(fit_hz=30.0), h=H, steps_per_frame=SPF)
@@ -90,9 +98,9 @@ def test_torque_path_is_the_loops_sampled_plant(latency):
     for (name, j, _, sign), bank in zip(E.UplinkEstimator.AXES, est.axes):
         A, B, C, _ = uplink_command_path(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], d.local[3 + j],
                                          pm.optical_gain, H, SPF, latency)
-        G = E._system_freqresp((A, B, C, np.zeros((1, 1))), f, H * SPF)[0]
+        G = E.system_freqresp((A, B, C, np.zeros((1, 1))), f, H * SPF)[0]
         m = bank.filters[0].model
-        Gm = E._system_freqresp((m.A, m.B, m.C, np.zeros((1, 1))), f, H * SPF)[0]
+        Gm = E.system_freqresp((m.A, m.B, m.C, np.zeros((1, 1))), f, H * SPF)[0]
         np.testing.assert_allclose(Gm, sign * G, rtol=1e-7, err_msg=name)
 
 
@@ -190,7 +198,7 @@ def test_restart_locks_on_and_returns_to_the_steady_gain():
     kf = est.axes[0].filters[0]
     kf.reset()
     kf.predict(0.0)
-    kf.restart(E.ARRAY_PX, 3.0)
+    kf.restart(ARRAY_PX, 3.0)
     assert not kf.steady
     kf.update(83.25)
     # The posterior leans on the prior only by R / (R + sigma_prior^2) ~ 2e-6.
@@ -222,8 +230,8 @@ def test_stacked_bank_equals_the_filters_one_by_one():
         z = 40.0 + 0.2 * math.sin(n / 50.0) + rng.normal(0.0, 0.17)
         v = 1e-6 * math.cos(n / 70.0)
         if n == 100:
-            bank.restart(E.ARRAY_PX, 3.0)
-            alone.restart(E.ARRAY_PX, 3.0)
+            bank.restart(ARRAY_PX, 3.0)
+            alone.restart(ARRAY_PX, 3.0)
         est_b = bank.skip() if 700 <= n < 710 else bank.update(z)
         est_a = alone.skip() if 700 <= n < 710 else alone.update(z)
         assert est_b == pytest.approx(est_a, abs=1e-12)
@@ -339,9 +347,9 @@ def test_margins_with_the_estimator_in_the_loop():
     wrong latency breaks that identity, so the comparison can fail."""
     cfg = _cfg("mmae")
     d, est = _estimator(cfg)
-    loops = E.estimator_loops(d, est)
+    loops = A.estimator_loops(d, est)
     assert len(loops) == 2 * (cfg.estimator.mmae_models + 1)
-    raw = {lp.name.split(" +")[0]: lp for lp in d.uplink_loops()}
+    raw = {lp.name.split(" +")[0]: lp for lp in uplink_loops(d)}
     f = np.logspace(-3, math.log10(49.0), 300)
     for lp in loops:
         m = lp.margins()
@@ -351,14 +359,14 @@ def test_margins_with_the_estimator_in_the_loop():
         ref = raw[lp.name.split(" +")[0]]
         np.testing.assert_allclose(lp.open_loop(f), ref.open_loop(f), rtol=1e-6, err_msg=lp.name)
     _, wrong = _estimator(_cfg("kalman", latency=0))
-    lp = E.estimator_loops(d, wrong)[0]
+    lp = A.estimator_loops(d, wrong)[0]
     assert np.max(np.abs(lp.open_loop(f) / raw["uplink pitch"].open_loop(f) - 1.0)) > 1e-2
 
 
 def test_margins_on_the_full_linearised_plant():
     """The same on pysim._core's 20-state linearisation, loop at a time with every other loop closed
     (both uplink axes through their estimators): >= 6 dB, >= 30 deg, stable."""
-    from pysim.control.linear_plant import core_linearization
+    from pysim.control.analysis import core_linearization
 
     try:
         lin = core_linearization()
@@ -372,11 +380,14 @@ def test_margins_on_the_full_linearised_plant():
         def layout(self, mode, up, dn):
             return np.full(64, -1, np.int32), np.full(64, -1, np.int32)
 
-        def process(self, *args):  # pragma: no cover - never called
+        def process(self, frame):  # pragma: no cover - never called
             raise AssertionError
 
-    fsw = FlightSoftware(_cfg("mmae"), np.asarray(plant.K_pose()), np.asarray(plant.K_vcf()), H, SPF, _Idle())
-    loops = E.full_plant_estimator_loops(fsw, lin, blend=False)  # the blend: docs/estimation.md (150 states)
+    cfg = _cfg("mmae")
+    fsw = FlightSoftware(cfg, np.asarray(plant.K_pose()), np.asarray(plant.K_vcf()), H, SPF, _Idle(),
+                         disturbance_psd=environment_disturbance_psd(cfg))
+    # the blend: docs/estimation.md (150 states)
+    loops = A.full_plant_estimator_loops(fsw.designs, fsw.step_rate, fsw.estimator, lin, blend=False)
     assert len(loops) == 2 * fsw.config.estimator.mmae_models
     for lp in loops:
         m = lp.margins()
@@ -395,7 +406,7 @@ def _noise_jitter_prediction(designs, est, ia, sigma_px, n_fft=1 << 16):
     pm, uc = designs.config.plant, designs.config.uplink
     A, B, C, _ = uplink_command_path(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], designs.local[3 + j],
                                      pm.optical_gain, designs.h, designs.steps_per_frame, uc.latency_steps)
-    G = sign * E._system_freqresp((A, B, C, np.zeros((1, 1))), f, designs.frame_dt)[0]
+    G = sign * E.system_freqresp((A, B, C, np.zeros((1, 1))), f, designs.frame_dt)[0]
     Fz, Fv = est.axes[ia].filters[0].freqresp(f)
     Cz = csign * ctrl.freqresp_d(f)
     H_eta = -G * Cz * Fz / (1.0 + Cz * (Fz * G + Fv))
@@ -418,7 +429,7 @@ def test_flight_software_tracks_with_the_estimator_on_the_toy_plant(closed_loop)
     assert names == ["detection", "mode 2", "mode 3", "laser on", "downlink loop closed"]
     fsw = r["fsw"]
     assert fsw.commands.mode == 3
-    np.testing.assert_allclose(fsw.commands.uplink_filtered, cfg.commander.uplink_target_px, atol=0.2)
+    np.testing.assert_allclose(fsw.commands.uplink_estimate, cfg.commander.uplink_target_px, atol=0.2)
     raw = closed_loop(_cfg("none", latency=0), n, (77.0, 53.0), sigma_px=sigma, seed=4)
 
     def mode3_errors(run):
@@ -454,7 +465,7 @@ def test_loss_of_signal_restarts_the_estimator(closed_loop):
     assert names[5:8] == ["loss of signal", "laser off", "mode 1"]
     assert names[8:11] == ["detection", "mode 2", "mode 3"]
     fsw = r["fsw"]
-    assert fsw.commands.mode == 3 and np.all(np.isfinite(fsw.commands.uplink_filtered))
+    assert fsw.commands.mode == 3 and np.all(np.isfinite(fsw.commands.uplink_estimate))
     last = slice(-3000, None)
     np.testing.assert_allclose(r["up"][last].mean(0), cfg.commander.uplink_target_px, atol=0.05)
 

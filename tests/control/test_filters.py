@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 from scipy import signal
 
-from pysim.control.filters import DiscreteFilter, bessel_profile, loop_margins, tustin_constant
+from pysim.control.analysis import loop_margins
+from pysim.control.filters import DiscreteFilter, bessel_profile, tustin_constant
 
 
 def _random_design(rng, n_p, n_z):

@@ -1,6 +1,7 @@
-"""FlightSoftware: the assembled step-rate path against the individual filters, the interface contract,
-and closed-loop runs on the toy plant (tests/control/conftest.py): acquisition through modes 1-3, the
-loss-of-signal fallback, noise propagation against the lifted-loop prediction, and repeatability."""
+"""FlightSoftware: the step-rate system against the individual filters and against the object it steps,
+the interface contract (frame, frame.mode, preallocated commands, no allocation per frame), and closed-loop
+runs on the toy plant (tests/control/conftest.py): acquisition through modes 1-3, the loss-of-signal
+fallback, noise propagation against the lifted-loop prediction, and repeatability."""
 from __future__ import annotations
 
 import dataclasses
@@ -9,8 +10,9 @@ import math
 import numpy as np
 import pytest
 
-from pysim.control import ControlConfig, FlightSoftware, Frame, Spiral, design_controllers
-from pysim.control.design import lift_to_frame, _platform_axis_fast
+from pysim.control import ControlConfig, FlightSoftware, Frame, Spiral, design_controllers, step_rate_system
+from pysim.control.analysis import platform_axis_fast, uplink_loops
+from pysim.control.design import lift_to_frame
 
 H = 1e-3
 SPF = 10
@@ -43,10 +45,10 @@ def test_commands_are_preallocated_and_layout_is_mode1(fake_processing):
     proc = fake_processing()
     fsw = FlightSoftware(ControlConfig(), np.eye(6), np.eye(6), H, SPF, proc)
     c0 = fsw.step(0, np.zeros(6), np.zeros(2), np.zeros(2), None)
-    arrays = [c0.voicecoil_f, c0.gimbal_tau, c0.fsm_tau, c0.window_x0, c0.window_y0, c0.uplink_est]
+    arrays = [c0.voicecoil_f, c0.gimbal_tau, c0.fsm_tau, c0.window_x0, c0.window_y0, c0.uplink_centroid]
     c1 = fsw.step(1, np.ones(6) * 1e-6, np.zeros(2), np.zeros(2), None)
     assert c1 is c0 and all(a is b for a, b in zip(arrays, [c1.voicecoil_f, c1.gimbal_tau, c1.fsm_tau,
-                                                              c1.window_x0, c1.window_y0, c1.uplink_est]))
+                                                              c1.window_x0, c1.window_y0, c1.uplink_centroid]))
     assert c0.window_x0.dtype == np.int32 and c0.window_x0.shape == (64,)
     x0, y0 = proc.layout(1, None, None)
     np.testing.assert_array_equal(c0.window_x0, x0)
@@ -97,7 +99,7 @@ def _closed_loop_noise_response(designs, axis, latency):
     cfg = designs.config
     pm = cfg.plant
     j = 0 if axis == "pitch" else 2
-    Af, Bf, Hf = _platform_axis_fast(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], designs.local[3 + j],
+    Af, Bf, Hf = platform_axis_fast(pm.platform_inertia[j], pm.umbilical_rot_stiffness[j], designs.local[3 + j],
                                      H, pm.optical_gain)
     A, B, C, _ = lift_to_frame(Af, Bf, Hf, SPF, latency)
     Ac, Bc, Cc, Dc = designs.uplink[0 if axis == "pitch" else 1].ss_d()
@@ -135,8 +137,8 @@ def test_uplink_noise_propagation_matches_the_design(closed_loop):
         var_meas = np.var(err[:, col])
         assert abs(var_meas / var_pred - 1) < 4 * rel_se, (axis, var_meas, var_pred, rel_se)
         # The frequency-domain noise bandwidth says the same: var = (sigma^2 / (f_s / 2)) * B.
-        loop = {lp.name: lp for lp in designs.uplink_loops()}[f"uplink {axis}"]
-        lat0 = dataclasses.replace(loop, plant=lift_to_frame(*_platform_axis_fast(
+        loop = {lp.name: lp for lp in uplink_loops(designs)}[f"uplink {axis}"]
+        lat0 = dataclasses.replace(loop, plant=lift_to_frame(*platform_axis_fast(
             designs.config.plant.platform_inertia[0 if axis == "pitch" else 2],
             designs.config.plant.umbilical_rot_stiffness[0 if axis == "pitch" else 2],
             designs.local[3 if axis == "pitch" else 5], H, designs.config.plant.optical_gain), SPF, 0))
@@ -183,15 +185,131 @@ def test_repeatable_bit_for_bit(closed_loop):
 
 
 def test_frame_object_contract(fake_processing):
-    """Any object with U, V, S, x0, y0 works; the processing is told the mode the frame was read in."""
+    """The processing is told the mode the frame's windows were laid out for (``frame.mode``, which the
+    master copies from ``Commands.window_mode`` when it latches the windows), not the mode of the layout
+    issued last."""
     proc = fake_processing()
     fsw = FlightSoftware(ControlConfig(), np.eye(6), np.eye(6), H, SPF, proc)
-    d = np.zeros(1024)
-    proc.pending = ((40.0, 40.0), None)
+    frame = Frame()
+    assert frame.U.shape == (1024,) and frame.x0.dtype == np.int32 and frame.x0.shape == (64,)
+    assert fsw.commands.window_mode == 1
+    proc.pending = ((55.5, 71.5), None)  # in a mode 1 window, 35 px from the target: mode 2 lasts
+
+    def latch():
+        frame.x0[:], frame.y0[:], frame.mode = (fsw.commands.window_x0, fsw.commands.window_y0,
+                                                fsw.commands.window_mode)
+
     for i in range(3):
-        fsw.step(10 * (i + 1), np.zeros(6), np.zeros(2), np.zeros(2),
-                 Frame(d, d, d, fsw.commands.window_x0.copy(), fsw.commands.window_y0.copy()))
-    assert fsw.commands.mode == 2 and proc.calls == [1, 1, 1]
-    fsw.step(40, np.zeros(6), np.zeros(2), np.zeros(2),
-             Frame(d, d, d, fsw.commands.window_x0.copy(), fsw.commands.window_y0.copy()))
+        latch()
+        fsw.step(10 * (i + 1), np.zeros(6), np.zeros(2), np.zeros(2), frame)
+    assert fsw.commands.mode == 2 and fsw.commands.window_mode == 2 and proc.calls == [1, 1, 1]
+    # A frame still read with the mode 1 windows (latched before the detection) is processed in mode 1.
+    fsw.step(40, np.zeros(6), np.zeros(2), np.zeros(2), frame)
+    assert proc.calls[-1] == 1
+    latch()
+    fsw.step(50, np.zeros(6), np.zeros(2), np.zeros(2), frame)
     assert proc.calls[-1] == 2  # read with the mode 2 layout issued at the detection
+
+
+def test_flight_software_steps_exactly_its_step_rate_system(fake_processing):
+    """``step_rate_system`` is the object that flies: the flight software's ``step_rate`` is built by it,
+    and stepping that system (``StepRateSystem.step``) reproduces ``FlightSoftware.step`` bit for bit."""
+    rng = np.random.default_rng(5)
+    K_pose = np.eye(6) + 0.2 * rng.standard_normal((6, 6))
+    K_vcf = np.eye(6) + 0.2 * rng.standard_normal((6, 6))
+    cfg = ControlConfig()
+    fsw = FlightSoftware(cfg, K_pose, K_vcf, H, SPF, fake_processing())
+    sys = step_rate_system(design_controllers(cfg, H, SPF), K_pose, K_vcf)
+    for name in ("A", "B", "C", "D", "M"):
+        np.testing.assert_array_equal(getattr(fsw.step_rate, name), getattr(sys, name), err_msg=name)
+    assert sys.input_names[:6] == tuple(f"lvdt.s[{i}]" for i in range(1, 7)) and sys.dt == H
+    x = np.zeros(sys.nx)
+    for k in range(300):
+        s, ang, rate = rng.standard_normal(6) * 1e-5, rng.standard_normal(2) * 1e-3, rng.standard_normal(2) * 1e-3
+        cmd = fsw.step(k, s, ang, rate, None)
+        x, y = sys.step(x, np.concatenate([s, ang, rate, [0.0, 0.0, 1.0]]))
+        np.testing.assert_array_equal(cmd.voicecoil_f, y[:6])
+        np.testing.assert_array_equal(cmd.gimbal_tau, y[6:])
+
+
+class _TrackingProcessing:
+    """Reports the uplink spot where the uplink reference is (or nowhere) and the downlink spot on its
+    reference, with one preallocated result: the flight software's own allocations are then all there is."""
+
+    def __init__(self, fsw_ref):
+        self.fsw = fsw_ref
+        self.visible = True
+        self.res = type("R", (), {})()
+        self.res.uplink_valid = self.res.downlink_valid = False
+        self.res.uplink_centroid = np.full(2, 60.0)
+        self.res.downlink_centroid = np.full(2, np.nan)
+
+    def layout(self, mode, uplink_ref, downlink_ref):
+        x0 = np.full(64, -1, np.int32)
+        x0[0] = 60
+        return x0, x0
+
+    def process(self, frame):
+        c = self.fsw[0].commands
+        r = self.res
+        r.uplink_valid = self.visible
+        if c.mode >= 2:
+            r.uplink_centroid[:] = c.uplink_ref
+        r.downlink_valid = c.downlink_on
+        r.downlink_centroid[:] = c.downlink_ref if c.downlink_ref[0] == c.downlink_ref[0] else 90.0
+        return r
+
+
+@pytest.mark.parametrize("estimator", ["none", "mmae"])
+def test_no_allocation_growth_over_many_frames(estimator):
+    """tracemalloc over 2 x 300 frames in each mode (1, 2, 3 with the downlink loop closed): the frame path
+    keeps no new object (no per-frame dict, list or array that survives the step)."""
+    import tracemalloc
+
+    from pysim.environment import disturbance_psd
+
+    cfg = ControlConfig()
+    cfg = dataclasses.replace(cfg, uplink=dataclasses.replace(cfg.uplink, estimator=estimator),
+                              profile=dataclasses.replace(cfg.profile, uplink_bandwidth_hz=0.02))  # long mode 2
+    ref = []
+    proc = _TrackingProcessing(ref)
+    fsw = FlightSoftware(cfg, np.eye(6), np.eye(6), H, SPF, proc,
+                         disturbance_psd=lambda f: disturbance_psd("mro-orbit-highrate", f))
+    ref.append(fsw)
+    frame = Frame()
+    z6, z2 = np.zeros(6), np.zeros(2)
+    k = 0
+
+    def frames(n):
+        nonlocal k
+        for _ in range(n):
+            frame.mode = fsw.commands.window_mode
+            for i in range(SPF):
+                fsw.step(k, z6, z2, z2, frame if i == 0 else None)
+                k += 1
+
+    def growth(n):
+        # Traced from a first pass, so that objects replaced once (allocated before tracing) do not count.
+        mode = fsw.commands.mode
+        tracemalloc.start()
+        try:
+            frames(n)
+            before = tracemalloc.get_traced_memory()[0]
+            frames(n)
+            after = tracemalloc.get_traced_memory()[0]
+        finally:
+            tracemalloc.stop()
+        assert fsw.commands.mode == mode
+        return after - before
+
+    # One object kept per frame would be >= 300 x 32 bytes; allow the odd object that a one-time switch
+    # (the estimator's gain reaching the steady state) leaves behind.
+    limit = 1024
+    proc.visible = False
+    assert fsw.commands.mode == 1 and growth(300) < limit
+    proc.visible = True
+    frames(3)
+    assert fsw.commands.mode == 2 and growth(300) < limit
+    while fsw.commands.mode < 3 or fsw.commander.out.downlink_closed is False:
+        frames(1)
+    assert growth(300) < limit

@@ -7,8 +7,8 @@ import math
 import numpy as np
 import pytest
 
-from pysim.control import ControlConfig, FlightSoftware, ProcessingResult
-from pysim.control.linear_plant import core_linearization, full_plant_loops, plant_model_from_core
+from pysim.control import ControlConfig, FlightSoftware, design_controllers, step_rate_system
+from pysim.control.analysis import core_linearization, fast_closed_loop, full_plant_loops, plant_model_from_core
 
 H = 1e-3
 SPF = 10
@@ -30,8 +30,8 @@ class _NoProcessing:
     def layout(self, mode, uplink_ref, downlink_ref):
         return np.full(64, -1, np.int32), np.full(64, -1, np.int32)
 
-    def process(self, U, V, S, x0, y0, mode):
-        return ProcessingResult()
+    def process(self, frame):  # pragma: no cover - never called
+        raise AssertionError
 
 
 def test_design_model_defaults_match_the_plant(core):
@@ -56,7 +56,7 @@ def test_design_model_defaults_match_the_plant(core):
 def loops(core):
     lin, K_pose, K_vcf = core
     fsw = FlightSoftware(ControlConfig(), K_pose, K_vcf, H, SPF, _NoProcessing())
-    return {lp.name: lp for lp in full_plant_loops(fsw, lin)}
+    return {lp.name: lp for lp in full_plant_loops(fsw.designs, fsw.step_rate, lin)}
 
 
 NAMES = [f"full plant: voicecoil {i}" for i in range(1, 7)] + ["full plant: gimbal torque 1",
@@ -97,6 +97,36 @@ def test_full_plant_check_can_fail(core):
     g[3] = -g[3]
     bad = dataclasses.replace(cfg, plant=dataclasses.replace(cfg.plant, fsm_px_per_rad=tuple(g)))
     fsw = FlightSoftware(bad, K_pose, K_vcf, H, SPF, _NoProcessing())
-    loop = {lp.name: lp for lp in full_plant_loops(fsw, lin)}["full plant: downlink fsm 2"]
+    loop = {lp.name: lp for lp in full_plant_loops(fsw.designs, fsw.step_rate, lin)}["full plant: downlink fsm 2"]
     assert not loop.is_stable()
     assert math.isfinite(loop.margins().phase_margin_deg)
+
+
+def test_step_rate_margins_come_from_the_system_that_flies(core):
+    """The full-plant step-rate loops are built from the flight software's own ``step_rate`` object: the
+    closed fast loop has exactly the poles of the ZOH plant closed with that system's (A, B, C, D), written
+    out here independently, and a system built by ``step_rate_system`` from the same designs and matrices
+    gives the same loops bit for bit."""
+    from scipy import signal
+
+    lin, K_pose, K_vcf = core
+    fsw = FlightSoftware(ControlConfig(), K_pose, K_vcf, H, SPF, _NoProcessing())
+    sys = fsw.step_rate
+    Af, _, _, _ = fast_closed_loop(sys, lin)
+    A, B, C = lin["A"], lin["B"], lin["C"]
+    Phi, Gam, _, _, _ = signal.cont2discrete((A, B, C, np.zeros((C.shape[0], B.shape[1]))), H, method="zoh")
+    on, inn = lin["output_names"], lin["input_names"]
+    Sel = C[[on.index(n) for n in sys.input_names[:10]]]
+    P = np.zeros((B.shape[1], 8))
+    P[[inn.index(n) for n in sys.output_names], np.arange(8)] = 1.0
+    # x_p' = Phi x_p + Gam P (C_c x_c + D_c Sel x_p), x_c' = A_c x_c + B_c Sel x_p (references zero).
+    top = np.hstack([Phi + Gam @ P @ sys.D[:, :10] @ Sel, Gam @ P @ sys.C])
+    bottom = np.hstack([sys.B[:, :10] @ Sel, sys.A])
+    want = np.sort_complex(np.linalg.eigvals(np.vstack([top, bottom])))
+    np.testing.assert_allclose(np.sort_complex(np.linalg.eigvals(Af)), want, rtol=1e-9, atol=1e-12)
+    again = step_rate_system(design_controllers(ControlConfig(), H, SPF), K_pose, K_vcf)
+    a = {lp.name: lp for lp in full_plant_loops(fsw.designs, sys, lin)}
+    b = {lp.name: lp for lp in full_plant_loops(fsw.designs, again, lin)}
+    for name in ("full plant: voicecoil 1", "full plant: gimbal torque 2"):
+        np.testing.assert_array_equal(a[name].plant[0], b[name].plant[0])
+        np.testing.assert_array_equal(a[name].closed_loop_poles(), b[name].closed_loop_poles())

@@ -57,8 +57,8 @@ def run_mode3(params, lam_s, spot, frames, track=4, statistic=proc.Statistic.Squ
     down = np.empty((frames, 2))
     for f in range(frames):
         res = pr.process(r["U"][f], r["V"][f], r["S"][f], x0, y0, 3)
-        up[f] = res["uplink_centroid"]
-        down[f] = res["downlink_centroid"]
+        up[f] = res.uplink_centroid
+        down[f] = res.downlink_centroid
     return up, down, x0, y0
 
 

@@ -107,9 +107,9 @@ def test_processor_end_to_end_with_estimated_background(background_frames):
     anded = np.zeros(len(U), bool)
     for f in range(len(U)):
         r = pr.process(U[f], V[f], S[f], x0, y0, 1)
-        flags[f] = r["window_valid"]
-        raw[f] = r["uplink_valid_raw"]
-        anded[f] = r["uplink_valid"]
+        flags[f] = r.window_valid
+        raw[f] = r.uplink_valid_raw
+        anded[f] = r.uplink_valid
     assert pr.background_estimate == pytest.approx(MU, rel=0.02)
     n = flags.size
     assert within(int(flags.sum()), n, pfa), f"{flags.sum()} window false alarms, design {n * pfa:.0f}"

@@ -25,7 +25,7 @@ def test_layouts_at_the_edges_are_read_by_the_fmu(make_detector, mode):
         d.step(ref[0], ref[1], 1e5)
         frame, c_ = d.read()
         r = pr.process(c_[0], c_[1], c_[2], x0, y0, mode)
-        assert r["mode"] == mode
+        assert r.mode == mode
 
 
 def test_mode1_acquisition_through_the_fmu(make_detector):
@@ -40,11 +40,11 @@ def test_mode1_acquisition_through_the_fmu(make_detector):
             d.step(spot[0], spot[1], 1e5)
         _, c = d.read()
         r = pr.process(c[0], c[1], c[2], x0, y0, 1)
-        valid.append(r["uplink_valid"])
-        assert r["k_star"] == 21 and r["uplink_valid_raw"]
+        valid.append(r.uplink_valid)
+        assert r.k_star == 21 and r.uplink_valid_raw
     assert valid == [False, False, True, True]  # the 3-sample AND
     # eq 31 centroid in array coordinates; sigma = 0.3 px: pixel-phase error up to 0.2 px (docs/processing.md)
-    assert np.allclose(r["uplink_centroid"], spot, atol=0.25)
+    assert np.allclose(r.uplink_centroid, spot, atol=0.25)
 
 
 def test_mode2_combination_across_a_window_boundary():
@@ -61,11 +61,11 @@ def test_mode2_combination_across_a_window_boundary():
     r = det.simulate(p, spot[0], spot[1], 1e7, n_frames=5, x0=x0, y0=y0)
     for f in range(5):
         res = pr.process(r["U"][f], r["V"][f], r["S"][f], x0, y0, 2)
-        assert res["window_valid"][4] and res["window_valid"][5]
-        assert res["window_centroid"][4][0] < spot[0] - 0.3
-        assert res["window_centroid"][5][0] > spot[0] + 0.3
-        assert abs(res["uplink_centroid"][0] - spot[0]) < 0.05
-        assert abs(res["uplink_centroid"][1] - spot[1]) < 0.05
+        assert res.window_valid[4] and res.window_valid[5]
+        assert res.window_centroid[4][0] < spot[0] - 0.3
+        assert res.window_centroid[5][0] > spot[0] + 0.3
+        assert abs(res.uplink_centroid[0] - spot[0]) < 0.05
+        assert abs(res.uplink_centroid[1] - spot[1]) < 0.05
 
 
 def test_errors_name_the_problem():

@@ -69,11 +69,11 @@ def process(p, lam_s, frames, configs, spot=REF, counts=None):
     for f in range(frames):
         for pr, o in zip(procs, out):
             d = pr.process(r["U"][f], r["V"][f], r["S"][f], x0, y0, 3)
-            o["up"].append(d["uplink_centroid"])
-            o["w"].append(d["window_centroid"][0])
-            o["sum_S"].append(d["sum_S"][0])
+            o["up"].append(d.uplink_centroid.copy())  # the result is overwritten by the next frame
+            o["w"].append(d.window_centroid[0].copy())
+            o["sum_S"].append(d.sum_S[0])
             for k in KEYS:
-                o[k].append(d[k])
+                o[k].append(getattr(d, k))
     return [{k: np.asarray(v) for k, v in o.items()} for o in out], procs, x0, y0
 
 
@@ -235,7 +235,7 @@ def test_phase_locked_centroid_is_unbiased_across_subpixel_positions():
     lock_in = det.simulate(p, REF[0], REF[1], 1e7, n_frames=60, x0=x0, y0=y0, steps_per_frame=1, h=T)
     for f in range(60):
         d = pr.process(lock_in["U"][f], lock_in["V"][f], lock_in["S"][f], x0, y0, 3)
-    assert d["phase_locked"]
+    assert d.phase_locked
     worst = 0.0
     for i, ox in enumerate(OFFSETS):
         for j, oy in enumerate(OFFSETS):
@@ -245,8 +245,8 @@ def test_phase_locked_centroid_is_unbiased_across_subpixel_positions():
             up = []
             for f in range(20):
                 d = pr.process(r["U"][f], r["V"][f], r["S"][f], x0, y0, 3)
-                assert d["uplink_phase_locked"]
-                up.append(d["uplink_centroid"])
+                assert d.uplink_phase_locked
+                up.append(d.uplink_centroid.copy())
             worst = max(worst, np.abs(np.mean(up, axis=0) - spot).max())
     assert worst < 0.05, f"largest bias {worst:.4f} px"
 

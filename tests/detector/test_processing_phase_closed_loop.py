@@ -2,9 +2,9 @@
 the default processing (W over 4 x 4 pixels), with 2 x 2 tracking pixels (W), and with the phase-locked
 linear centroid over 2 x 2 pixels. Numbers in docs/processing.md.
 
-The scenario's [processing] table has no key for the new Config fields yet (pysim/scenario.py maps only its
-own fields), so the runs replace the master's processing object (``CoSimulation.make_processing``, one of the
-pieces the master lets a test replace) with one built from the scenario's table plus the new fields.
+The runs replace the master's processing object (``CoSimulation.make_processing``, one of the pieces the
+master lets a test replace) with one built from the scenario's table plus the given Config fields, which
+also records each frame's phase-lock flags.
 """
 from __future__ import annotations
 
@@ -13,48 +13,43 @@ import pytest
 
 import pysim
 from pysim import _core
-from pysim.master import CoSimulation, ProcessingAdapter, processing_config
+from pysim.control import DetectorProcessing
+from pysim.master import CoSimulation
 
 proc = _core.processing
 URAD_PER_PX = 8.0
 
 
-class RecordingProcessor:
-    """A Processor that keeps each frame's phase-lock flags (the adapter needs layout, process, reset)."""
+class RecordingProcessing(DetectorProcessing):
+    """The flight software's processing with extra Config fields, keeping each frame's phase-lock flags."""
 
-    def __init__(self, config):
-        self.processor = proc.Processor(config)
+    def __init__(self, config, frame_time, **fields):
+        super().__init__(config, frame_time)
+        c = self.processor.config
+        for key, value in fields.items():
+            setattr(c, key, value)
+        self.processor = proc.Processor(c)
+        self._process = self.processor.process
         self.frames: list[tuple[int, bool, bool]] = []
 
-    def layout(self, *args):
-        return self.processor.layout(*args)
-
-    def reset(self):
-        self.processor.reset()
-
-    def process(self, U, V, S, x0, y0, mode):
-        d = self.processor.process(U, V, S, x0, y0, mode)
-        self.frames.append((int(mode), bool(d["phase_locked"]), bool(d["uplink_phase_locked"])))
+    def process(self, frame):
+        d = super().process(frame)
+        self.frames.append((int(frame.mode), bool(d.phase_locked), bool(d.uplink_phase_locked)))
         return d
 
 
 class ProcessingOverride(CoSimulation):
-    """The master with the scenario's processing plus Config fields the scenario cannot set yet."""
+    """The master with the scenario's processing plus Config fields given here."""
 
     def __init__(self, **fields):
         super().__init__()
         self.fields = fields
-        self.recorder: RecordingProcessor | None = None
+        self.recorder: RecordingProcessing | None = None
 
     def make_processing(self, scenario):
-        adapter = ProcessingAdapter(scenario.processing)
-        c = processing_config(scenario.processing)
-        c.frame_time = scenario.rates.h_s * scenario.rates.steps_per_frame
-        for key, value in self.fields.items():
-            setattr(c, key, value)
-        self.recorder = RecordingProcessor(c)
-        adapter.processor = self.recorder
-        return adapter
+        self.recorder = RecordingProcessing(scenario.processing,
+                                            scenario.rates.h_s * scenario.rates.steps_per_frame, **self.fields)
+        return self.recorder
 
 
 def run(track, **fields):

@@ -69,12 +69,12 @@ def test_noise_share_agrees_with_sqrt_psd_times_bandwidth(paper):
     assert measured is not None
     psd = paper.summary["centroid_noise_psd_urad2_per_hz"]
     # The loops' own noise-equivalent bandwidths, integral |T|^2 df of the designs (pysim.control).
-    from pysim.control import FlightSoftware
+    from pysim.control import design_controllers
+    from pysim.control.analysis import uplink_loops
 
     sc = S.load_scenario("paper")
-    fsw = FlightSoftware(sc.control, *master.plant_matrices(sc), sc.rates.h_s, sc.rates.steps_per_frame,
-                         master.ProcessingAdapter(sc.processing))
-    pitch, yaw = fsw.designs.uplink_loops()  # pitch moves the spot in y, yaw in x (section 2.2)
+    designs = design_controllers(sc.control, sc.rates.h_s, sc.rates.steps_per_frame)
+    pitch, yaw = uplink_loops(designs)  # pitch moves the spot in y, yaw in x (section 2.2)
     design_bw = {0: yaw.noise_bandwidth_hz(), 1: pitch.noise_bandwidth_hz()}
     for a in range(2):
         for bandwidth in (5.0, design_bw[a]):
@@ -228,8 +228,8 @@ def test_recording_holds_exactly_the_commands_of_every_step(monkeypatch):
 
         def step(self, k, *args):
             c = self.inner.step(k, *args)
-            seen.append((c.mode, c.uplink_valid, c.downlink_on, *c.uplink_est, *c.uplink_ref,
-                         *c.downlink_est, *c.downlink_ref))
+            seen.append((c.mode, c.uplink_valid, c.downlink_on, *c.uplink_centroid, *c.uplink_ref,
+                         *c.downlink_centroid, *c.downlink_ref))
             return c
 
     monkeypatch.setattr(master.CoSimulation, "make_flight_software",

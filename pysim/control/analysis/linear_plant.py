@@ -3,8 +3,9 @@
 The designs (:mod:`pysim.control.design`) use one-axis models (eqs 24-25, a gimbal inertia, an FSM
 oscillator).  Here the same controllers are closed around the full linear plant: 20 states (gimbals,
 platform free joint, FSM, and their rates), inputs gimbal torques, voice-coil forces and FSM torques,
-outputs the ICD outputs, all coupled.  The step-rate part is the flight software's own assembled
-matrix (:class:`~pysim.control.FlightSoftware`), so what is analysed is what runs.
+outputs the plant's outputs (docs/fmus.md), all coupled.  The step-rate part is the
+:class:`~pysim.control.StepRateSystem` that the flight software steps (``fsw.step_rate``, made by
+:func:`~pysim.control.step_rate_system`), so what is analysed is what runs.
 
 Margins are "loop at a time": one loop broken, every other loop closed.  The step-rate loops are
 broken at each physical actuator input (six voice coils, two gimbal torques); the frame-rate loops
@@ -16,18 +17,20 @@ from __future__ import annotations
 import numpy as np
 from scipy import signal
 
-from .config import PlantModelConfig
-from .design import SampledLoop, lift_to_frame
-from .filters import DiscreteFilter
+from ..config import PlantModelConfig
+from ..design import Designs, lift_to_frame
+from ..filters import DiscreteFilter
+from ..step_rate import StepRateSystem
+from .loops import SampledLoop
 
-__all__ = ["core_linearization", "full_plant_loops", "plant_model_from_core"]
-
-_N_LVDT = 6
+__all__ = ["close_diag", "core_linearization", "fast_closed_loop", "frame_rate_plant", "full_plant_loops",
+           "indices", "plant_model_from_core", "step_rate_loops"]
 
 
 def _core_transceiver():
+    """``pysim._core.transceiver``, or ImportError saying what is missing."""
     try:
-        from .. import _core  # noqa: WPS433 (optional C++ module)
+        from ... import _core  # optional C++ module
     except ImportError as exc:  # pragma: no cover - depends on the build
         raise ImportError("pysim._core is not built (set PYSIM_BUILD_DIR or pip install the package)") from exc
     if not hasattr(_core, "transceiver"):  # pragma: no cover - depends on the build
@@ -47,7 +50,7 @@ def core_linearization(params=None) -> dict:
     -------
     dict
         ``A, B, C`` (ndarrays: ``dx/dt = A x + B u``, ``y = C x``) and ``state_names``,
-        ``input_names``, ``output_names`` (ICD names).
+        ``input_names``, ``output_names`` (the plant variable names of docs/fmus.md).
     """
     t = _core_transceiver()
     lin = t.linearize(params if params is not None else t.PlantParams())
@@ -59,7 +62,8 @@ def core_linearization(params=None) -> dict:
     return out
 
 
-def _idx(names, wanted, what):
+def indices(names, wanted, what):
+    """Positions of ``wanted`` in ``names`` (a linearisation's state, input or output names)."""
     try:
         return [names.index(w) for w in wanted]
     except ValueError as exc:
@@ -88,14 +92,14 @@ def plant_model_from_core(params=None, lin: dict | None = None, K_vcf=None) -> P
     if K_vcf is None:
         t = _core_transceiver()
         K_vcf = np.asarray(t.Plant(params if params is not None else t.PlantParams()).K_vcf())
-    iv = _idx(inn, [f"voicecoil.f[{i}]" for i in range(1, 7)], "input")
-    ig = _idx(inn, ["gimbal.tau[1]", "gimbal.tau[2]"], "input")
-    i_f = _idx(inn, ["fsm.tau[1]", "fsm.tau[2]"], "input")
-    q_pl = _idx(sn, ["platform.x", "platform.y", "platform.z", "platform.rx", "platform.ry", "platform.rz"], "state")
-    q_g = _idx(sn, ["inner_gimbal.q1", "outer_gimbal.q1"], "state")
-    q_f = _idx(sn, ["fsm.q1", "fsm.q2"], "state")
-    o_up = _idx(on, ["uplink.x", "uplink.y"], "output")
-    o_dn = _idx(on, ["downlink.x", "downlink.y"], "output")
+    iv = indices(inn, [f"voicecoil.f[{i}]" for i in range(1, 7)], "input")
+    ig = indices(inn, ["gimbal.tau[1]", "gimbal.tau[2]"], "input")
+    i_f = indices(inn, ["fsm.tau[1]", "fsm.tau[2]"], "input")
+    q_pl = indices(sn, ["platform.x", "platform.y", "platform.z", "platform.rx", "platform.ry", "platform.rz"], "state")
+    q_g = indices(sn, ["inner_gimbal.q1", "outer_gimbal.q1"], "state")
+    q_f = indices(sn, ["fsm.q1", "fsm.q2"], "state")
+    o_up = indices(on, ["uplink.x", "uplink.y"], "output")
+    o_dn = indices(on, ["downlink.x", "downlink.y"], "output")
     acc_w = B[nv:, iv] @ K_vcf  # joint accelerations per wrench component
     k_os = float(C[o_up[1], q_pl[3]])
     # Absolute platform angles seen on the focal plane: y = K_OS theta_x, x = -K_OS theta_z (eqs 24-25).
@@ -130,25 +134,37 @@ def plant_model_from_core(params=None, lin: dict | None = None, K_vcf=None) -> P
     )
 
 
-def _fast_closed_loop(fsw, lin):
-    """Plant (ZOH at h) with the flight software's step-rate system closed around it.
+def fast_closed_loop(step_rate: StepRateSystem, lin: dict):
+    """Plant (ZOH at the step) with the step-rate system closed around it.
 
-    Returns ``(Af, Bf_ext, Cf, parts)``: external inputs ``[tau_pitch, tau_yaw, fsm_tau1, fsm_tau2]``,
-    outputs all plant outputs; ``parts`` holds what loop breaking needs.
+    Parameters
+    ----------
+    step_rate : StepRateSystem
+        The flight software's step-rate system (its constant input is dropped: the references are
+        zero in the linearisation).
+    lin : dict
+        A linearisation as from :func:`core_linearization`.
+
+    Returns
+    -------
+    Af, B_ext, Cf : ndarray
+        The closed fast loop; external inputs ``[tau_pitch, tau_yaw, fsm_tau1, fsm_tau2]``, outputs all
+        plant outputs.
+    parts : dict
+        What loop breaking needs (:func:`step_rate_loops`).
     """
     A, B, C = lin["A"], lin["B"], lin["C"]
     inn, on = lin["input_names"], lin["output_names"]
     n = A.shape[0]
-    Phi, Gam, _, _, _ = signal.cont2discrete((A, B, C, np.zeros((C.shape[0], B.shape[1]))), fsw.h, method="zoh")
-    i_g = _idx(inn, ["gimbal.tau[1]", "gimbal.tau[2]"], "input")
-    i_v = _idx(inn, [f"voicecoil.f[{i}]" for i in range(1, 7)], "input")
-    i_f = _idx(inn, ["fsm.tau[1]", "fsm.tau[2]"], "input")
-    o_s = _idx(on, [f"lvdt.s[{i}]" for i in range(1, 7)] + ["gimbal.angle[1]", "gimbal.angle[2]",
-                                                           "gimbal.rate[1]", "gimbal.rate[2]"], "output")
-    nx = fsw._nx
-    M = fsw._M
-    Ac, Bc = M[:nx, :nx], M[:nx, nx:nx + 12]  # drop the constant input (references: linearised about 0)
-    Cc, Dc = M[nx:, :nx], M[nx:, nx:nx + 12]
+    Phi, Gam, _, _, _ = signal.cont2discrete((A, B, C, np.zeros((C.shape[0], B.shape[1]))), step_rate.dt,
+                                             method="zoh")
+    i_g = indices(inn, ["gimbal.tau[1]", "gimbal.tau[2]"], "input")
+    i_v = indices(inn, [f"voicecoil.f[{i}]" for i in range(1, 7)], "input")
+    i_f = indices(inn, ["fsm.tau[1]", "fsm.tau[2]"], "input")
+    o_s = indices(on, list(step_rate.input_names[:10]), "output")
+    nx = step_rate.nx
+    Ac, Bc = step_rate.A, step_rate.B[:, :12]
+    Cc, Dc = step_rate.C, step_rate.D[:, :12]
     # FSW input u_c = [y_sel (10), tau_pitch, tau_yaw]; FSW output [f (6), tau_g (2)] -> plant inputs.
     Sel = C[o_s]  # y_sel = Sel x_p
     P_out = np.zeros((B.shape[1], 8))  # plant input from FSW output
@@ -161,13 +177,13 @@ def _fast_closed_loop(fsw, lin):
     B_ext[n:, :2] = Bc[:, 10:12]
     B_ext[:n, 2:] = Gam[:, i_f]
     Cf = np.hstack([C, np.zeros((C.shape[0], nx))])
-    parts = dict(Phi=Phi, Gam=Gam, Sel=Sel, Ac=Ac, Bc=Bc, Cc=Cc, Dc=Dc, P_out=P_out, n=n, nx=nx,
-                 i_g=i_g, i_v=i_v)
+    parts = dict(Phi=Phi, Gam=Gam, Sel=Sel, Ac=Ac, Bc=Bc, Cc=Cc, Dc=Dc, P_out=P_out, n=n, nx=nx, dt=step_rate.dt)
     return Af, B_ext, Cf, parts
 
 
-def _fast_input_loops(fsw, parts, lin):
-    """Step-rate loops broken at each actuator input (voice coils 1-6, gimbal torques 1-2)."""
+def step_rate_loops(parts: dict) -> list[SampledLoop]:
+    """Step-rate loops broken at each actuator input (voice coils 1-6, gimbal torques 1-2), every other
+    loop closed; ``parts`` from :func:`fast_closed_loop`."""
     Phi, Gam, Sel, Ac, Bc, Cc, Dc, P_out = (parts[k] for k in ("Phi", "Gam", "Sel", "Ac", "Bc", "Cc", "Dc", "P_out"))
     n, nx = parts["n"], parts["nx"]
     loops = []
@@ -181,12 +197,15 @@ def _fast_input_loops(fsw, parts, lin):
         B_[:n, 0] = Gam @ P_out[:, j]  # injected at plant input j
         # L = -(FSW output j): positive feedback convention of the FSW (it outputs -C(s) e) flipped.
         C_ = -np.hstack([Dc[j, :10] @ Sel, Cc[j]])[None, :]
-        loops.append(SampledLoop(f"full plant: {name}", fsw.h, (A_, B_, C_, np.zeros((1, 1))), [1.0]))
+        loops.append(SampledLoop(f"full plant: {name}", parts["dt"], (A_, B_, C_, np.zeros((1, 1))), [1.0]))
     return loops
 
 
-def _close_diag(A, B, C, ctrls, gains, skip):
-    """Close SISO loops u_i = -g_i K_i(y_i) for every i != skip on a strictly proper (A, B, C)."""
+def close_diag(A, B, C, ctrls, gains, skip):
+    """Close SISO loops ``u_i = -g_i K_i(y_i)`` for every ``i != skip`` on a strictly proper ``(A, B, C)``.
+
+    Returns the closed ``(A, B, C)`` with the controllers' states appended (inputs and outputs as before).
+    """
     n = A.shape[0]
     Bs = []
     for i, (K, g) in enumerate(zip(ctrls, gains)):
@@ -212,13 +231,43 @@ def _close_diag(A, B, C, ctrls, gains, skip):
     return Acl, Bcl, Ccl
 
 
-def full_plant_loops(fsw, lin: dict | None = None) -> list[SampledLoop]:
-    """Every loop of ``fsw`` on the full linearised plant, loop at a time.
+#: The frame-rate loops on the full plant, in the order of :func:`frame_rate_plant`'s measurements.
+FRAME_LOOP_NAMES = ("uplink pitch", "uplink yaw", "downlink fsm 1", "downlink fsm 2")
+
+
+def frame_rate_plant(designs: Designs, step_rate: StepRateSystem, lin: dict):
+    """The fast closed loop lifted to the frame rate, with the frame-rate controllers beside it.
+
+    Returns
+    -------
+    (A, B, C) : tuple of ndarray
+        Inputs ``[tau_pitch, tau_yaw, fsm_tau1, fsm_tau2]``; measurements ``[spot y, spot x, FSM angle 1,
+        FSM angle 2]`` (the downlink pixels through ``G_fsm^-1``), frame means, with the uplink latency.
+    ctrls : list of DiscreteFilter
+        Uplink pitch, uplink yaw, downlink 1 and 2 compensators.
+    gains : list of float
+        Their signs (eqs 24-25 for the uplink).
+    """
+    Af, B_ext, Cf, _ = fast_closed_loop(step_rate, lin)
+    o = indices(lin["output_names"], ["uplink.y", "uplink.x", "downlink.x", "downlink.y"], "output")
+    G_inv = np.linalg.inv(np.array(designs.config.plant.fsm_px_per_rad, dtype=float).reshape(2, 2))
+    H = np.vstack([Cf[o[0]], Cf[o[1]], G_inv @ Cf[o[2:4]]])
+    A, B, C, _ = lift_to_frame(Af, B_ext, H, designs.steps_per_frame, designs.config.uplink.latency_steps)
+    d = designs
+    ctrls: list[DiscreteFilter] = [d.uplink[0], d.uplink[1], d.downlink[0], d.downlink[1]]
+    gains = [d.uplink_sign[0], d.uplink_sign[1], 1.0, 1.0]
+    return (A, B, C), ctrls, gains
+
+
+def full_plant_loops(designs: Designs, step_rate: StepRateSystem, lin: dict | None = None) -> list[SampledLoop]:
+    """Every loop of the flight software on the full linearised plant, loop at a time.
 
     Parameters
     ----------
-    fsw : FlightSoftware
-        Its configuration, step-rate matrix, designs, ``h`` and ``steps_per_frame`` are used.
+    designs : Designs
+        The frame-rate controllers, the configuration and the rates (``fsw.designs``).
+    step_rate : StepRateSystem
+        The step-rate system the flight software steps (``fsw.step_rate``).
     lin : dict, optional
         A linearisation as from :func:`core_linearization` (default: the built-in plant's).
 
@@ -230,20 +279,11 @@ def full_plant_loops(fsw, lin: dict | None = None) -> list[SampledLoop]:
         those of the whole system.
     """
     lin = lin if lin is not None else core_linearization()
-    Af, B_ext, Cf, parts = _fast_closed_loop(fsw, lin)
-    loops = _fast_input_loops(fsw, parts, lin)
-    on = lin["output_names"]
-    o = _idx(on, ["uplink.y", "uplink.x", "downlink.x", "downlink.y"], "output")
-    Ginv = fsw._G_fsm_inv
-    H = np.vstack([Cf[o[0]], Cf[o[1]], Ginv @ Cf[o[2:4]]])  # [y, x, FSM angle 1, FSM angle 2]
-    d = fsw.designs
-    latency = fsw.config.uplink.latency_steps
-    A, B, C, _ = lift_to_frame(Af, B_ext, H, fsw.steps_per_frame, latency)
-    ctrls: list[DiscreteFilter] = [d.uplink[0], d.uplink[1], d.downlink[0], d.downlink[1]]
-    gains = [d.uplink_sign[0], d.uplink_sign[1], 1.0, 1.0]
-    names = ["uplink pitch", "uplink yaw", "downlink fsm 1", "downlink fsm 2"]
-    for j, name in enumerate(names):
-        Acl, Bcl, Ccl = _close_diag(A, B, C, ctrls, gains, skip=j)
+    _, _, _, parts = fast_closed_loop(step_rate, lin)
+    loops = step_rate_loops(parts)
+    (A, B, C), ctrls, gains = frame_rate_plant(designs, step_rate, lin)
+    for j, name in enumerate(FRAME_LOOP_NAMES):
+        Acl, Bcl, Ccl = close_diag(A, B, C, ctrls, gains, skip=j)
         plant = (Acl, gains[j] * Bcl[:, j:j + 1], Ccl[j:j + 1], np.zeros((1, 1)))
-        loops.append(SampledLoop(f"full plant: {name}", fsw.frame_dt, plant, [ctrls[j]]))
+        loops.append(SampledLoop(f"full plant: {name}", designs.frame_dt, plant, [ctrls[j]]))
     return loops
