@@ -396,6 +396,7 @@ class KalmanFilter:
         self._b = model.B[:, 0].copy()
         self.x = np.zeros(A.shape[0])  #: a-priori state m[n|n-1] etc. (updated in place)
         self._x_post = np.zeros(A.shape[0])
+        self._bv = np.zeros(A.shape[0])  # b v of the time update, preallocated
         self.reset()
 
     # ------------------------------------------------------------------------------ lifecycle
@@ -448,7 +449,8 @@ class KalmanFilter:
         """Time update to the next frame with the torque ``v`` [N m] computed in this one."""
         # In place: a bank may hold x and x_post as rows of its own arrays (MultipleModelEstimator).
         np.dot(self._A, self._x_post, out=self.x)
-        self.x += self._b * float(v)
+        np.multiply(self._b, float(v), out=self._bv)
+        self.x += self._bv
         if not self.steady:
             P = self._A @ self.P @ self._AT + self.model.Q
             self.P = 0.5 * (P + P.T)
@@ -552,6 +554,13 @@ class MultipleModelEstimator:
             self._AT = np.ascontiguousarray(f0.A.T)
             self._b = f0.B[:, 0].copy()
             self._im = f0.i_m
+            # Preallocated work arrays and views of the steady-state frames (nothing made per frame).
+            self._m_prior = self._X[:, self._im]
+            self._m_post = self._Xp[:, self._im]
+            self._nu = np.zeros(M)
+            self._nu_col = self._nu[:, None]
+            self._bv = np.zeros(nx)
+        self._lp = [0.0] * len(self.filters)  # log posterior of each model, reused
 
     def reset(self) -> None:
         """Every filter reset, equal probabilities."""
@@ -570,32 +579,55 @@ class MultipleModelEstimator:
     def update(self, z: float) -> float:
         """Update the bank with the centroid ``z`` [px]; returns the blended estimate [px]."""
         ll = self.log_likelihood
-        if self._stacked and all(f.steady for f in self.filters):
-            nu = float(z) - self._X[:, self._im]
-            np.multiply(self._K, nu[:, None], out=self._Xp)
+        if self._stacked and self._all_steady():
+            nu = self._nu
+            np.subtract(float(z), self._m_prior, out=nu)
+            np.multiply(self._K, self._nu_col, out=self._Xp)
             self._Xp += self._X
             np.multiply(nu, nu, out=ll)
             ll /= self._S
             ll += self._logS
             ll *= -0.5
-            for f, n_i, s_i in zip(self.filters, nu.tolist(), self._S.tolist()):
-                f.innovation, f.innovation_var = n_i, s_i
+            for i, f in enumerate(self.filters):
+                f.innovation, f.innovation_var = float(nu[i]), float(self._S[i])
         else:
             for i, f in enumerate(self.filters):
                 nu = f.update(z)
                 S = f.innovation_var
                 ll[i] = -0.5 * (math.log(TWO_PI * S) + nu * nu / S)
         if len(self.filters) > 1:
-            # Bayes' rule in the log domain (plain floats: a handful of models), then the floor.
-            # With floor 0 a model whose probability underflows to 0 stays out (log of 1e-300).
-            lp = [math.log(max(p, 1e-300)) + l for p, l in zip(self.probabilities.tolist(), ll.tolist())]
-            top = max(lp)
-            p = [math.exp(v - top) for v in lp]
-            total = sum(p)
-            p = [max(v / total, self.floor) for v in p]
-            total = sum(p)
-            self.probabilities[:] = [v / total for v in p]
+            self._bayes(ll)
         return self._blend()
+
+    def _bayes(self, ll: np.ndarray) -> None:
+        """Bayes' rule in the log domain (plain floats: a handful of models), then the floor.
+
+        With floor 0 a model whose probability underflows to 0 stays out (log of 1e-300).  The sums run
+        left to right, as ``sum`` over a list does.
+        """
+        lp = self._lp
+        probs = self.probabilities
+        M = len(lp)
+        for i in range(M):
+            lp[i] = math.log(max(float(probs[i]), 1e-300)) + float(ll[i])
+        top = max(lp)
+        total = 0.0
+        for i in range(M):
+            lp[i] = math.exp(lp[i] - top)
+            total += lp[i]
+        floored = 0.0
+        for i in range(M):
+            lp[i] = max(lp[i] / total, self.floor)
+            floored += lp[i]
+        for i in range(M):
+            probs[i] = lp[i] / floored
+
+    def _all_steady(self) -> bool:
+        """Every filter of the bank on its steady-state gain."""
+        for f in self.filters:
+            if not f.steady:
+                return False
+        return True
 
     def skip(self) -> float:
         """No measurement: every filter predicts; probabilities unchanged.  Returns the blend."""
@@ -605,9 +637,10 @@ class MultipleModelEstimator:
 
     def predict(self, v: float) -> None:
         """Every filter's time update with the torque ``v`` [N m]."""
-        if self._stacked and all(f.steady for f in self.filters):
+        if self._stacked and self._all_steady():
             np.dot(self._Xp, self._AT, out=self._X)
-            self._X += self._b * float(v)
+            np.multiply(self._b, float(v), out=self._bv)
+            self._X += self._bv
         else:
             for f in self.filters:
                 f.predict(v)
@@ -615,7 +648,7 @@ class MultipleModelEstimator:
     def _blend(self) -> float:
         """The probability-weighted estimate of the bank."""
         if self._stacked:
-            self.estimate = float(self.probabilities @ self._Xp[:, self._im])
+            self.estimate = float(self.probabilities @ self._m_post)
         else:
             self.estimate = float(sum(p * f.estimate for p, f in zip(self.probabilities, self.filters)))
         return self.estimate
