@@ -11,8 +11,7 @@ from pathlib import Path
 from typing import Callable, Sequence
 
 from ..artifacts import fmu_path
-from ..control import FlightSoftware
-from ..control.processing import DetectorProcessing
+from ..control import DetectorProcessing, FlightSoftware
 from ..results import Result, summarize
 from .algorithm import FixedStepAlgorithm
 from .inputs import RunInputs

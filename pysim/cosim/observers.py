@@ -68,6 +68,9 @@ class Recorder(Observer):
         self.downlink_est = np.full((n, 2), np.nan)
         self.downlink_ref = np.full((n, 2), np.nan)
         self.sampled = np.zeros(n, bool)  # rows where the frame-rate values were written
+        # the uplink estimator's estimate, recorded when the flight software runs one
+        estimating = inp.scenario.control.uplink.estimator != "none"
+        self.uplink_estimate = np.full((n, 2), np.nan) if estimating else None
         # The environment's part of the record is known before the first step.
         q = inp.env_in[:n, 0:4]
         self.uplink_flux = inp.uplink_flux[:n].copy()
@@ -85,10 +88,12 @@ class Recorder(Observer):
         self.uplink_valid[k] = cmd.uplink_valid
         self.downlink_on[k] = cmd.downlink_on
         self.frame[k] = algo.frame_number if algo.frame_seen else 0
-        self.uplink_est[k] = cmd.uplink_est
+        self.uplink_est[k] = cmd.uplink_centroid
         self.uplink_ref[k] = cmd.uplink_ref
-        self.downlink_est[k] = cmd.downlink_est
+        self.downlink_est[k] = cmd.downlink_centroid
         self.downlink_ref[k] = cmd.downlink_ref
+        if self.uplink_estimate is not None:
+            self.uplink_estimate[k] = cmd.uplink_estimate
 
     def _fill_forward(self) -> None:
         """Hold each frame-rate value from its last sampled row over the rows that follow it."""
@@ -96,8 +101,9 @@ class Recorder(Observer):
         rows = np.arange(n)
         idx = np.maximum.accumulate(np.where(self.sampled[:n], rows, 0))
         for a in (self.mode, self.uplink_valid, self.downlink_on, self.frame, self.uplink_est,
-                  self.uplink_ref, self.downlink_est, self.downlink_ref):
-            a[:n] = a[idx]
+                  self.uplink_ref, self.downlink_est, self.downlink_ref, self.uplink_estimate):
+            if a is not None:
+                a[:n] = a[idx]
 
     def dataset(self, t0: float, h: float, attrs: dict[str, Any]) -> xr.Dataset:
         """The filled rows as the Dataset of ``timeseries.nc``."""
@@ -111,6 +117,8 @@ class Recorder(Observer):
             "uplink_flux": self.uplink_flux, "basebody_angle": self.basebody_angle,
             "downlink_on": self.downlink_on, "frame": self.frame,
         }
+        if self.uplink_estimate is not None:
+            columns["uplink_estimate"] = self.uplink_estimate
         return timeseries_dataset(columns, self.n, t0, h, attrs)
 
 

@@ -26,6 +26,8 @@ VARIABLES: dict[str, tuple[tuple[str, ...], str, str]] = {
     "basebody_angle": (("time", "component"), "rad", "small-angle basebody attitude 2 vec(q_IF2BB)"),
     "downlink_on": (("time",), "1", "downlink laser on"),
     "frame": (("time",), "1", "number of the detector frame the flight software processed at this step, 0 none"),
+    # recorded only when the flight software runs an uplink estimator (control.uplink.estimator)
+    "uplink_estimate": (("time", "axis"), "px", "the uplink estimator's spot estimate that the loop used"),
 }
 
 

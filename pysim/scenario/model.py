@@ -26,7 +26,7 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
-from ..control import ControlConfig
+from ..control import ControlConfig, ProcessingConfig
 from ..environment import LinkBudget
 from ..environment.scintillation import HV57_WIND_M_S
 from ..schema import param, to_dict
@@ -126,58 +126,6 @@ class DetectorConfig:
                                            "centre (earth.bright_limb_angle)", "rad", lo=-7.0, hi=7.0)
     downlink_flux: float = param(1e7, "downlink beam flux on the array while the laser is on "
                                  "(downlink.flux)", "photons/s", lo=0.0, hi=1e15)
-
-
-@dataclass
-class ProcessingConfig:
-    """[processing] the detector processing (pysim._core.processing.Config, docs/processing.md).
-
-    The multi-frame AND of section 3.1 is the mode commander's (``control.commander.and_samples``):
-    the processing itself runs with ``and_samples = 1`` so that the AND is applied once.
-    """
-
-    statistic: str = param("square-law", "per-pixel statistic W: U^2 + V^2 or U^2 + V^2 - 2 S (sec. 2.5)",
-                           choices=("square-law", "background-robust"))
-    threshold: str = param("chi-square", "eq. 22 threshold: the paper's Gaussian approximation, the "
-                           "chi-square it approximates, or the exact Poisson distribution",
-                           choices=("gaussian", "chi-square", "exact-poisson"))
-    pfa: float = param(1e-4, "design false-alarm probability per window and frame", lo=0.0, lo_open=True,
-                       hi=0.5)
-    min_threshold: float = param(1.0, "floor of the threshold gamma", "counts^2", lo=0.0, hi=1e12)
-    schmitt: bool = param(False, "Schmitt trigger on the detection statistic (sec. 3.1 option)")
-    schmitt_release_pfa: float = param(0.5, "the Schmitt trigger releases below the threshold of this PFA",
-                                       lo=0.0, lo_open=True, hi=1.0)
-    mode2_size: int = param(3, "odd n: mode 2 uses an n x n array of windows (sec. 3.4: 3)", lo=1, hi=7)
-    mode2_weighting: str = param("z", "eq. 33 weights: Z(k) (pooled centroid) or equal",
-                                 choices=("z", "equal"))
-    track_window: int = param(4, "mode 3 uplink window side, 4 or 2 (sec. 5 future work)", "px",
-                              choices=(2, 4))
-    mode3_background_windows: int = param(0, "spare mode 1 windows read in mode 3 for the background",
-                                          lo=0, hi=62)
-    background_mode: str = param("global", "background estimate for the thresholds: one global, or "
-                                 "per window", choices=("global", "local"))
-    background_init: float = param(-1.0, "initial background estimate; < 0: from the first frame",
-                                   "counts/pixel/frame", lo=-1.0, hi=1e12)
-    background_gain: float = param(1.0, "per-frame smoothing gain of the background estimate",
-                                   lo=0.0, lo_open=True, hi=1.0)
-    downlink_subtract_background: bool = param(False, "subtract the background from S in the downlink "
-                                               "centroid (paper: plain S)")
-    downlink_detect_sigma: float = param(5.0, "downlink valid when its window's excess S exceeds this many "
-                                         "Poisson sigmas of the background", lo=0.0, hi=1e3)
-    centroid_statistic: str = param("detection", "mode 3 uplink centroid statistic: the detection statistic "
-                                    "W, or the linear statistic on the tracked beacon phase once locked (sec. 5 "
-                                    "future work; use with track_window = 2, docs/processing.md)",
-                                    choices=("detection", "phase-locked"))
-    phase_loop_order: int = param(2, "order of the beacon-phase tracking loop (2 also follows a clock-rate "
-                                  "offset)", choices=(1, 2))
-    phase_loop_bandwidth: float = param(1.0, "one-sided noise bandwidth of the phase tracker", "Hz", lo=0.0,
-                                        lo_open=True, hi=5.0)
-    phase_lock_max_error: float = param(0.1, "lock when the predicted phase-error std is below this", "slots",
-                                        lo=0.0, lo_open=True, hi=1.0)
-    phase_hold_frames: int = param(100, "frames without a flagged window before the phase tracker restarts",
-                                   "frames", lo=1, hi=1000000)
-    phase_min_snr: float = param(1.0, "a locked frame keeps W unless its window's sum of the linear statistic "
-                                 "exceeds this many sigmas", lo=0.0, hi=1e6)
 
 
 @dataclass
