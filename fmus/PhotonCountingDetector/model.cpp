@@ -1,6 +1,6 @@
 // PhotonCountingDetector FMU: the adapter from the FMI glue's model API (fmus/common/fmu_model.hpp) to the
-// detector library (cpp/detector). The variable table below is the single source of modelDescription.xml
-// (ICD.md, PhotonCountingDetector); docs/detector.md explains the model.
+// detector library (cpp/detector). The variable table below is the single source of both modelDescription.xml
+// files; docs/fmus.md lists it (the interface), docs/detector.md explains the model.
 //
 // Timing: one integration (frame) spans steps_per_frame communication steps. Every step adds the spots'
 // and the Earth's light with the inputs held over [t, t + h] (time counted from the start time, the beacon
@@ -23,13 +23,63 @@ namespace {
 
 namespace det = pysim::detector;
 
-// Indices into the variable table (model_spec()).
-enum Var {
-  kUplinkX, kUplinkY, kUplinkFlux, kDownlinkX, kDownlinkY, kDownlinkFlux, kWindowX0, kWindowY0,
-  kFrame, kU, kV, kS,
-  kSeed, kStepsPerFrame, kSlotTime, kCounterOffset, kBackgroundFlux, kBackgroundFile, kUplinkSigma,
-  kDownlinkSigma, kEarthDiameter, kEarthFlux, kEarthPhase, kEarthOffset, kEarthLimbAngle,
-};
+// The variable table, in value-reference order (docs/fmi.md): X(enumerator, VariableSpec fields). It is
+// expanded into the enum Var (positions in the table) and into model_spec(), so the two cannot disagree.
+#define PYSIM_PHOTON_COUNTING_DETECTOR_VARIABLES(X) \
+  X(kUplinkX, "uplink.x", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, column") \
+  X(kUplinkY, "uplink.y", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, row") \
+  X(kUplinkFlux, "uplink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s", \
+    "mean uplink signal intensity over the whole array (lambda_s)", 0.0, inf) \
+  X(kDownlinkX, "downlink.x", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, column") \
+  X(kDownlinkY, "downlink.y", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, row") \
+  X(kDownlinkFlux, "downlink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s", \
+    "downlink intensity, 0 while the laser is off", 0.0, inf) \
+  X(kWindowX0, "window.x0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_origins(), "", "", \
+    "column of the top-left pixel of each readable 4x4 subwindow [px]; negative: window off", -inf, 124) \
+  X(kWindowY0, "window.y0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_rows(), "", "", \
+    "row of the top-left pixel of each readable 4x4 subwindow [px]", -inf, 124) \
+  X(kFrame, "frame", VarType::Integer, C::Output, V::Discrete, 1, {}, "", "", \
+    "completed integrations; the counters hold the last completed one") \
+  X(kU, "U", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "", \
+    "up-down counter U of the readable pixels [counts], index 16*(k-1)+4*i+j+1 for window k, row i, column j") \
+  X(kV, "V", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "", \
+    "up-down counter V (a quarter period after U) of the readable pixels [counts]") \
+  X(kS, "S", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "", \
+    "up-counter S of the readable pixels [counts]") \
+  X(kSeed, "seed", VarType::Integer, C::Parameter, V::Fixed, 1, {0}, "", "", "photon-noise seed", 0, 2147483647) \
+  X(kStepsPerFrame, "steps_per_frame", VarType::Integer, C::Parameter, V::Fixed, 1, {10}, "", "", \
+    "communication steps per integration", 1, 2147483647) \
+  X(kSlotTime, "slot_time", VarType::Real, C::Parameter, V::Fixed, 1, {d.slot_time}, "", "s", \
+    "T_s, command-channel slot; one square-wave period of the beacon spans 4 slots", 0.0, inf) \
+  X(kCounterOffset, "counter_offset", VarType::Real, C::Parameter, V::Fixed, 1, {d.counter_offset}, "", "", \
+    "E, offset of the up-down counters as a fraction of a slot, 0 <= E < 1", 0.0, 1.0) \
+  X(kBackgroundFlux, "background.flux", VarType::Real, C::Parameter, V::Fixed, 1, {d.background_flux}, "", "photons/s/pixel", \
+    "uniform background per pixel (stray light, dark counts)", 0.0, inf) \
+  X(kBackgroundFile, "background.file", VarType::String, C::Parameter, V::Fixed, 1, {}, "", "", \
+    "optional background map added to background.flux: 128 lines of 128 numbers [photons/s/pixel], " \
+    "absolute or relative to the resources folder; empty for none") \
+  X(kUplinkSigma, "uplink.sigma", VarType::Real, C::Parameter, V::Fixed, 1, {d.uplink_sigma}, "", "px", \
+    "Gaussian width of the uplink spot", 0.0, inf) \
+  X(kDownlinkSigma, "downlink.sigma", VarType::Real, C::Parameter, V::Fixed, 1, {d.downlink_sigma}, "", "px", \
+    "Gaussian width of the downlink spot", 0.0, inf) \
+  X(kEarthDiameter, "earth.diameter", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_diameter}, "", "px", \
+    "Earth image: disc diameter", 0.0, inf) \
+  X(kEarthFlux, "earth.flux", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_flux}, "", "photons/s/pixel", \
+    "Earth image: brightness of a fully lit pixel", 0.0, inf) \
+  X(kEarthPhase, "earth.phase", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_phase}, "", "", \
+    "Earth image: lit fraction of the disc, 1 full, 0.5 half, smaller crescent", 0.0, 1.0) \
+  X(kEarthOffset, "earth.offset", VarType::Real, C::Parameter, V::Fixed, 2, {d.earth_offset_x, d.earth_offset_y}, "", "px", \
+    "Earth image centre relative to the uplink spot (column, row); default half a diameter to the " \
+    "south-east: the beacon on the north-west limb") \
+  X(kEarthLimbAngle, "earth.bright_limb_angle", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_bright_limb_angle}, "", "rad", \
+    "direction of the lit limb from the Earth centre, from +x towards +y (used when earth.phase < 1)")
+
+enum Var : int { PYSIM_PHOTON_COUNTING_DETECTOR_VARIABLES(PYSIM_FMU_VARIABLE_ENUM) kNumVariables };
+constexpr int kSize[] = {PYSIM_PHOTON_COUNTING_DETECTOR_VARIABLES(PYSIM_FMU_VARIABLE_SIZE)};  // elements per variable
+static_assert(kSize[kWindowX0] == det::kWindows && kSize[kWindowY0] == det::kWindows,
+              "one window origin per readable subwindow");
+static_assert(kSize[kU] == det::kReadPixels && kSize[kV] == det::kReadPixels && kSize[kS] == det::kReadPixels,
+              "read_windows writes kReadPixels counters of each kind");
 
 constexpr uint64_t kStateTag = 0x50434431;  // "PCD1": format of save_state
 
@@ -101,7 +151,7 @@ class Detector final : public Model {
     const double tau0 = t - t0_;
     integ_.add_step(*model_, in, tau0, tau0 + h);
     if (++step_in_frame_ == steps_per_frame_) {
-      // The frame is complete: read the 64 windows (ICD order), then start the next integration.
+      // The frame is complete: read the 64 windows (order 16 k + 4 i + j), then start the next integration.
       integ_.read_windows(*model_, frames_, v.integer(kWindowX0), v.integer(kWindowY0), v.real(kU), v.real(kV),
                           v.real(kS));
       ++frames_;
@@ -225,55 +275,7 @@ const ModelSpec& model_spec() {
     using V = Variability;
     const double inf = std::numeric_limits<double>::infinity();
     const det::ArrayParams d;  // the library's defaults (docs/detector.md: sources and assumptions)
-    s.variables = {
-        {"uplink.x", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, column"},
-        {"uplink.y", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, row"},
-        {"uplink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s",
-         "mean uplink signal intensity over the whole array (lambda_s)", 0.0, inf},
-        {"downlink.x", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, column"},
-        {"downlink.y", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, row"},
-        {"downlink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s",
-         "downlink intensity, 0 while the laser is off", 0.0, inf},
-        {"window.x0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_origins(), "", "",
-         "column of the top-left pixel of each readable 4x4 subwindow [px]; negative: window off", -inf, 124},
-        {"window.y0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_rows(), "", "",
-         "row of the top-left pixel of each readable 4x4 subwindow [px]", -inf, 124},
-        {"frame", VarType::Integer, C::Output, V::Discrete, 1, {}, "", "",
-         "completed integrations; the counters hold the last completed one"},
-        {"U", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "",
-         "up-down counter U of the readable pixels [counts], index 16*(k-1)+4*i+j+1 for window k, row i, column j"},
-        {"V", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "",
-         "up-down counter V (a quarter period after U) of the readable pixels [counts]"},
-        {"S", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "",
-         "up-counter S of the readable pixels [counts]"},
-        {"seed", VarType::Integer, C::Parameter, V::Fixed, 1, {0}, "", "", "photon-noise seed", 0, 2147483647},
-        {"steps_per_frame", VarType::Integer, C::Parameter, V::Fixed, 1, {10}, "", "",
-         "communication steps per integration", 1, 2147483647},
-        {"slot_time", VarType::Real, C::Parameter, V::Fixed, 1, {d.slot_time}, "", "s",
-         "T_s, command-channel slot; one square-wave period of the beacon spans 4 slots", 0.0, inf},
-        {"counter_offset", VarType::Real, C::Parameter, V::Fixed, 1, {d.counter_offset}, "", "",
-         "E, offset of the up-down counters as a fraction of a slot, 0 <= E < 1", 0.0, 1.0},
-        {"background.flux", VarType::Real, C::Parameter, V::Fixed, 1, {d.background_flux}, "", "photons/s/pixel",
-         "uniform background per pixel (stray light, dark counts)", 0.0, inf},
-        {"background.file", VarType::String, C::Parameter, V::Fixed, 1, {}, "", "",
-         "optional background map added to background.flux: 128 lines of 128 numbers [photons/s/pixel], "
-         "absolute or relative to the resources folder; empty for none"},
-        {"uplink.sigma", VarType::Real, C::Parameter, V::Fixed, 1, {d.uplink_sigma}, "", "px",
-         "Gaussian width of the uplink spot", 0.0, inf},
-        {"downlink.sigma", VarType::Real, C::Parameter, V::Fixed, 1, {d.downlink_sigma}, "", "px",
-         "Gaussian width of the downlink spot", 0.0, inf},
-        {"earth.diameter", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_diameter}, "", "px",
-         "Earth image: disc diameter", 0.0, inf},
-        {"earth.flux", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_flux}, "", "photons/s/pixel",
-         "Earth image: brightness of a fully lit pixel", 0.0, inf},
-        {"earth.phase", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_phase}, "", "",
-         "Earth image: lit fraction of the disc, 1 full, 0.5 half, smaller crescent", 0.0, 1.0},
-        {"earth.offset", VarType::Real, C::Parameter, V::Fixed, 2, {d.earth_offset_x, d.earth_offset_y}, "", "px",
-         "Earth image centre relative to the uplink spot (column, row); default half a diameter to the "
-         "south-east: the beacon on the north-west limb"},
-        {"earth.bright_limb_angle", VarType::Real, C::Parameter, V::Fixed, 1, {d.earth_bright_limb_angle}, "", "rad",
-         "direction of the lit limb from the Earth centre, from +x towards +y (used when earth.phase < 1)"},
-    };
+    s.variables = {PYSIM_PHOTON_COUNTING_DETECTOR_VARIABLES(PYSIM_FMU_VARIABLE_SPEC)};
     return s;
   }();
   return spec;

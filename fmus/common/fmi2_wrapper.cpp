@@ -1,7 +1,8 @@
 // FMI 2.0 co-simulation interface over the version-independent Instance.
-// Value references: 0 is `time`; the elements of the model's variables follow in table order from 1
-// (md_generator.cpp numbers them the same way). Every function checks its arguments and the call sequence,
-// logs the reason of a failure and returns fmi2Error; nothing here throws across the C boundary.
+// Value references: pysim::fmu::value_reference() for FMI 2 (0 is `time`, then every element of the model's
+// variables in table order), the numbering md_generator.cpp writes. Every function checks its arguments and
+// the call sequence, logs the reason of a failure and returns fmi2Error; nothing here throws across the C
+// boundary.
 #include <fmi2Functions.h>
 
 #include <cmath>
@@ -9,7 +10,6 @@
 #include <exception>
 #include <type_traits>
 #include <new>
-#include <utility>
 #include <vector>
 
 #include "instance.hpp"
@@ -29,16 +29,12 @@ struct Component {
           if (cb.logger == nullptr) return;
           const fmi2Status st = s == Status::OK ? fmi2OK : s == Status::Warning ? fmi2Warning : fmi2Error;
           cb.logger(cb.componentEnvironment, instance.instance_name().c_str(), st, category, "%s", message);
-        }) {
-    const auto& vars = instance.spec().variables;
-    vr_map.emplace_back(-1, 0);  // vr 0: time
-    for (size_t k = 0; k < vars.size(); ++k)
-      for (int e = 0; e < vars[k].size; ++e) vr_map.emplace_back(static_cast<int>(k), e);
-  }
+        }),
+        vrs(instance.spec(), pysim::fmu::FmiVersion::Fmi2) {}
   fmi2CallbackFunctions cb;
   Instance instance;
-  std::vector<std::pair<int, int>> vr_map;  // vr -> (variable, element)
-  double start_time = 0.0;                  // from fmi2SetupExperiment
+  pysim::fmu::ValueReferenceMap vrs;  // vr -> (variable, element)
+  double start_time = 0.0;            // from fmi2SetupExperiment
 };
 
 // Runs an entry point's body; an exception (out of memory) is logged and becomes fmi2Error.
@@ -68,13 +64,11 @@ bool resolve(Component* c, const char* function, const fmi2ValueReference vr[], 
     c->instance.log(Status::Error, "%s: vr or value array is NULL with nvr = %zu", function, nvr);
     return false;
   }
-  if (vr[i] >= c->vr_map.size()) {
-    c->instance.log(Status::Error, "%s: unknown value reference %u (the model has 0..%zu)", function, vr[i],
-                    c->vr_map.size() - 1);
+  if (!c->vrs.find(vr[i], var, elem)) {
+    c->instance.log(Status::Error, "%s: unknown value reference %u (the model has 0..%u)", function, vr[i],
+                    c->vrs.size() - 1);
     return false;
   }
-  var = c->vr_map[vr[i]].first;
-  elem = c->vr_map[vr[i]].second;
   return true;
 }
 

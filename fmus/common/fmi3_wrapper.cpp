@@ -1,6 +1,7 @@
 // FMI 3.0 co-simulation interface over the version-independent Instance.
-// Value references: 0 is `time`; variable k of the model's table (0-based) has value reference k + 1, and an
-// array variable passes all its elements in order (nValues counts elements). Every function checks its
+// Value references: pysim::fmu::value_reference() for FMI 3 (0 is `time`, then one per variable of the model's
+// table, in order), the numbering md_generator.cpp writes; an array variable passes all its elements in order
+// (nValues counts elements). Every function checks its
 // arguments and the call sequence, logs the reason of a failure and returns fmi3Error; nothing throws.
 #include <fmi3Functions.h>
 
@@ -29,10 +30,12 @@ struct Component {
           if (log_message == nullptr) return;
           const fmi3Status st = s == Status::OK ? fmi3OK : s == Status::Warning ? fmi3Warning : fmi3Error;
           log_message(environment, st, category, message);
-        }) {}
+        }),
+        vrs(instance.spec(), pysim::fmu::FmiVersion::Fmi3) {}
   fmi3InstanceEnvironment environment;
   fmi3LogMessageCallback log_message;
   Instance instance;
+  pysim::fmu::ValueReferenceMap vrs;  // vr -> (variable, 0)
   double start_time = 0.0;
 };
 
@@ -78,12 +81,13 @@ bool check_refs(Component* comp, const char* function, VarType type, const fmi3V
   }
   size_t total = 0;
   for (size_t i = 0; i < nvr; ++i) {
-    if (vr[i] > vars.size()) {
-      comp->instance.log(Status::Error, "%s: unknown value reference %u (the model has 0..%zu)", function, vr[i],
-                         vars.size());
+    int var = 0, elem = 0;
+    if (!comp->vrs.find(vr[i], var, elem)) {
+      comp->instance.log(Status::Error, "%s: unknown value reference %u (the model has 0..%u)", function, vr[i],
+                         comp->vrs.size() - 1);
       return false;
     }
-    if (vr[i] == 0) {
+    if (var < 0) {
       if (type != VarType::Real) {
         comp->instance.log(Status::Error, "%s: value reference 0 is time, a Float64", function);
         return false;
@@ -91,8 +95,8 @@ bool check_refs(Component* comp, const char* function, VarType type, const fmi3V
       total += 1;
       continue;
     }
-    if (!comp->instance.check_type(function, static_cast<int>(vr[i] - 1), type)) return false;
-    total += static_cast<size_t>(vars[vr[i] - 1].size);
+    if (!comp->instance.check_type(function, var, type)) return false;
+    total += static_cast<size_t>(vars[static_cast<size_t>(var)].size);
   }
   if (total != nValues) {
     comp->instance.log(Status::Error, "%s: Expected nValues = %zu but was %zu", function, total, nValues);
@@ -111,12 +115,13 @@ fmi3Status get_values(fmi3Instance c, const char* function, VarType type, const 
     if (!check_refs(comp, function, type, vr, nvr, values, nValues)) return fmi3Error;
     size_t k = 0;
     for (size_t i = 0; i < nvr; ++i) {
-      if (vr[i] == 0) {
+      int var = 0, elem = 0;
+      comp->vrs.find(vr[i], var, elem);  // checked by check_refs
+      if (var < 0) {
         if constexpr (std::is_same_v<T, fmi3Float64>) values[k] = comp->instance.time();
         ++k;
         continue;
       }
-      const int var = static_cast<int>(vr[i] - 1);
       const int n = comp->instance.spec().variables[static_cast<size_t>(var)].size;
       for (int e = 0; e < n; ++e) values[k++] = get(comp, var, e);
     }
@@ -131,11 +136,12 @@ fmi3Status set_values(fmi3Instance c, const char* function, VarType type, const 
     if (!check_refs(comp, function, type, vr, nvr, values, nValues)) return fmi3Error;
     size_t k = 0;
     for (size_t i = 0; i < nvr; ++i) {
-      if (vr[i] == 0) {
+      int var = 0, elem = 0;
+      comp->vrs.find(vr[i], var, elem);  // checked by check_refs
+      if (var < 0) {
         comp->instance.log(Status::Error, "%s: time (value reference 0) cannot be set", function);
         return fmi3Error;
       }
-      const int var = static_cast<int>(vr[i] - 1);
       const int n = comp->instance.spec().variables[static_cast<size_t>(var)].size;
       for (int e = 0; e < n; ++e)
         if (set(comp, var, e, values[k++]) != Status::OK) return fmi3Error;

@@ -1,7 +1,13 @@
 // The internal model API of pysim's FMUs: model code implements this and knows no FMI version.
 // One FMI 2.0 and one FMI 3.0 co-simulation wrapper (fmi2_wrapper.cpp, fmi3_wrapper.cpp) sit on top of it,
 // check every argument and the call sequence, own the variable values and log through Context.
-// modelDescription.xml for both versions is generated from the same ModelSpec (md_generator.cpp).
+// modelDescription.xml for both versions is generated from the same ModelSpec (md_generator.cpp), and both
+// wrappers and the generator number the variables with the one value_reference() below.
+//
+// A model writes its variable table once, as an X-macro of rows X(enumerator, VariableSpec fields...), and
+// expands it twice: PYSIM_FMU_VARIABLE_ENUM makes the enumerators (positions in the table) and
+// PYSIM_FMU_VARIABLE_SPEC the VariableSpec rows, so that the enum and the table cannot drift apart (the
+// value reference is a function of the table position alone, as in modelica/Reference-FMUs).
 //
 // Lifecycle (one per instance, libcosim-style): instantiate -> parameters and initial inputs are set ->
 // Model::initialize(values, t0) -> Model::step(values, t, h) per communication step -> destruction.
@@ -15,6 +21,7 @@
 #include <limits>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 namespace pysim::fmu {
@@ -46,6 +53,45 @@ struct ModelSpec {
   std::string instantiation_token;  //!< GUID in FMI 2
   std::string description;
   std::vector<VariableSpec> variables;
+};
+
+//! One row of a model's X-macro table -> its enumerator, and -> its VariableSpec (see the top of this file):
+//!   #define MY_VARIABLES(X) X(kX, "x", VarType::Real, Causality::Output, Variability::Continuous, 1, {}, ...)
+//!   enum Var : int { MY_VARIABLES(PYSIM_FMU_VARIABLE_ENUM) kNumVariables };
+//!   spec.variables = {MY_VARIABLES(PYSIM_FMU_VARIABLE_SPEC)};
+//!   constexpr int kSize[] = {MY_VARIABLES(PYSIM_FMU_VARIABLE_SIZE)};  // for static_asserts on the model's types
+#define PYSIM_FMU_VARIABLE_ENUM(id, ...) id,
+#define PYSIM_FMU_VARIABLE_SPEC(id, ...) ::pysim::fmu::VariableSpec{__VA_ARGS__},
+#define PYSIM_FMU_VARIABLE_SIZE(id, name, type, causality, variability, size, ...) size,
+
+enum class FmiVersion { Fmi2 = 2, Fmi3 = 3 };
+
+//! Value reference 0 is the independent variable `time` in both versions.
+inline constexpr uint32_t kTimeValueReference = 0;
+
+//! The value reference of element `elem` of variable `var` (its position in spec.variables): the one
+//! numbering of fmi2_wrapper.cpp, fmi3_wrapper.cpp and md_generator.cpp (docs/fmi.md).
+//!  - FMI 2: every element is a scalar variable; the elements of the table are numbered from 1 in order.
+//!  - FMI 3: variable k is one (array) variable with value reference k + 1; elem is ignored.
+uint32_t value_reference(const ModelSpec& spec, FmiVersion version, int var, int elem = 0);
+
+//! The inverse of value_reference() for one FMI version, built once per instance by the wrappers.
+class ValueReferenceMap {
+ public:
+  ValueReferenceMap(const ModelSpec& spec, FmiVersion version);
+  //! One past the largest value reference (time included).
+  uint32_t size() const { return static_cast<uint32_t>(entries_.size()); }
+  //! (variable, element) of a value reference; variable -1 is time. False if vr is not the model's.
+  bool find(uint32_t vr, int& var, int& elem) const {
+    if (vr >= entries_.size() || entries_[vr].first == kUnused) return false;
+    var = entries_[vr].first;
+    elem = entries_[vr].second;
+    return true;
+  }
+
+ private:
+  static constexpr int kUnused = -2;          // a value reference no variable has (none while numbering is dense)
+  std::vector<std::pair<int, int>> entries_;  // vr -> (variable, element)
 };
 
 //! Flat storage of every variable's value, owned by the wrapper. Indices are positions in ModelSpec::variables.

@@ -1,5 +1,5 @@
 // Writes modelDescription.xml for FMI 2.0 or 3.0 from the model's one variable table (model_spec()).
-// Usage: <model>_mdgen 2|3 <output file>. Value references follow fmi2_wrapper.cpp / fmi3_wrapper.cpp.
+// Usage: <model>_mdgen 2|3 <output file>. Value references are value_reference()'s, as in the wrappers.
 #include <cmath>
 #include <cstdio>
 #include <cstdlib>
@@ -113,15 +113,18 @@ void fmi2(std::ostream& o, const ModelSpec& spec) {
        " canBeInstantiatedOnlyOncePerProcess=\"false\" needsExecutionTool=\"false\"/>\n";
   header_common(o, spec);
   o << "  <ModelVariables>\n";
-  o << "    <ScalarVariable name=\"time\" valueReference=\"0\" causality=\"independent\" variability=\"continuous\""
+  o << "    <ScalarVariable name=\"time\" valueReference=\"" << kTimeValueReference
+    << "\" causality=\"independent\" variability=\"continuous\""
        " description=\"simulation time\"><Real unit=\"s\"/></ScalarVariable>\n";
   static const char* tags[] = {"Real", "Integer", "Boolean", "String"};
   std::vector<int> outputs;
-  int vr = 1, index = 2;  // index 1 is time
-  for (const auto& v : spec.variables) {
-    for (int e = 0; e < v.size; ++e, ++vr, ++index) {
+  int index = 2;  // position in ModelVariables (1-based) for ModelStructure; index 1 is time
+  for (size_t k = 0; k < spec.variables.size(); ++k) {
+    const auto& v = spec.variables[k];
+    for (int e = 0; e < v.size; ++e, ++index) {
       std::string name = v.name;
       if (v.size > 1) name += "[" + std::to_string(e + 1) + "]";
+      const uint32_t vr = value_reference(spec, FmiVersion::Fmi2, static_cast<int>(k), e);
       o << "    <ScalarVariable name=\"" << xml_escape(name) << "\" valueReference=\"" << vr << "\" causality=\""
         << causality(v.causality) << "\" variability=\"" << variability(v) << "\"";
       if (v.causality == Causality::Parameter) o << " initial=\"exact\"";
@@ -156,12 +159,14 @@ void fmi3(std::ostream& o, const ModelSpec& spec) {
        " needsExecutionTool=\"false\" hasEventMode=\"false\" providesIntermediateUpdate=\"false\"/>\n";
   header_common(o, spec);
   o << "  <ModelVariables>\n";
-  o << "    <Float64 name=\"time\" valueReference=\"0\" causality=\"independent\" variability=\"continuous\""
+  o << "    <Float64 name=\"time\" valueReference=\"" << kTimeValueReference
+    << "\" causality=\"independent\" variability=\"continuous\""
        " unit=\"s\" description=\"simulation time\"/>\n";
   static const char* tags[] = {"Float64", "Int32", "Boolean", "String"};
-  std::vector<int> outputs;
-  int vr = 1;
-  for (const auto& v : spec.variables) {
+  std::vector<uint32_t> outputs;
+  for (size_t k = 0; k < spec.variables.size(); ++k) {
+    const auto& v = spec.variables[k];
+    const uint32_t vr = value_reference(spec, FmiVersion::Fmi3, static_cast<int>(k));
     const char* tag = tags[static_cast<int>(v.type)];
     o << "    <" << tag << " name=\"" << xml_escape(v.name) << "\" valueReference=\"" << vr << "\" causality=\""
       << causality(v.causality) << "\" variability=\"" << variability(v) << "\"";
@@ -182,11 +187,10 @@ void fmi3(std::ostream& o, const ModelSpec& spec) {
       o << "/>\n";
     }
     if (v.causality == Causality::Output) outputs.push_back(vr);
-    ++vr;
   }
   o << "  </ModelVariables>\n  <ModelStructure>\n";
-  for (int r : outputs) o << "    <Output valueReference=\"" << r << "\"/>\n";
-  for (int r : outputs) o << "    <InitialUnknown valueReference=\"" << r << "\"/>\n";
+  for (uint32_t r : outputs) o << "    <Output valueReference=\"" << r << "\"/>\n";
+  for (uint32_t r : outputs) o << "    <InitialUnknown valueReference=\"" << r << "\"/>\n";
   o << "  </ModelStructure>\n</fmiModelDescription>\n";
 }
 

@@ -2,6 +2,26 @@
 
 namespace pysim::fmu {
 
+uint32_t value_reference(const ModelSpec& spec, FmiVersion version, int var, int elem) {
+  if (version == FmiVersion::Fmi3) return static_cast<uint32_t>(var) + 1;
+  uint32_t vr = 1;  // after time
+  for (int k = 0; k < var; ++k) vr += static_cast<uint32_t>(spec.variables[static_cast<size_t>(k)].size);
+  return vr + static_cast<uint32_t>(elem);
+}
+
+ValueReferenceMap::ValueReferenceMap(const ModelSpec& spec, FmiVersion version) {
+  entries_.emplace_back(-1, 0);  // kTimeValueReference
+  for (size_t k = 0; k < spec.variables.size(); ++k) {
+    const int var = static_cast<int>(k);
+    const int n = version == FmiVersion::Fmi2 ? spec.variables[k].size : 1;
+    for (int e = 0; e < n; ++e) {
+      const uint32_t vr = value_reference(spec, version, var, e);
+      if (vr >= entries_.size()) entries_.resize(vr + 1, {kUnused, 0});
+      entries_[vr] = {var, e};
+    }
+  }
+}
+
 Values::Values(const ModelSpec& spec) {
   size_t nr = 0, ni = 0, nb = 0, ns = 0;
   offset_.reserve(spec.variables.size());

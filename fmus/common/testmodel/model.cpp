@@ -8,7 +8,21 @@
 namespace pysim::fmu {
 
 namespace {
-enum Var { kOmega, kZeta, kX0, kU, kGain, kX, kV, kSteps, kOk, kLabel, kTag };
+// The variable table: X(enumerator, VariableSpec fields), expanded into the enum and into model_spec().
+#define PYSIM_GLUE_TEST_VARIABLES(X) \
+  X(kOmega, "omega", VarType::Real, C::Parameter, V::Fixed, 1, {6.0}, "", "rad/s", "natural frequency", 1e-6, 1e6) \
+  X(kZeta, "zeta", VarType::Real, C::Parameter, V::Fixed, 1, {0.1}, "", "", "damping ratio", 0.0, 10.0) \
+  X(kX0, "x0", VarType::Real, C::Parameter, V::Fixed, 1, {1.0}, "", "m", "initial position") \
+  X(kU, "u", VarType::Real, C::Input, V::Continuous, 2, {0.0, 0.0}, "", "N/kg", "forcing, two components") \
+  X(kGain, "gain", VarType::Integer, C::Input, V::Discrete, 2, {1, 0}, "", "", "weights of u", -10, 10) \
+  X(kX, "x", VarType::Real, C::Output, V::Continuous, 1, {}, "", "m", "position") \
+  X(kV, "v", VarType::Real, C::Output, V::Continuous, 2, {}, "", "m/s", "velocity and its negative") \
+  X(kSteps, "steps", VarType::Integer, C::Output, V::Discrete, 1, {}, "", "", "steps taken") \
+  X(kOk, "ok", VarType::Boolean, C::Output, V::Discrete, 1, {}, "", "", "state finite") \
+  X(kLabel, "label", VarType::String, C::Parameter, V::Fixed, 1, {}, "oscillator", "", "a string parameter") \
+  X(kTag, "tag", VarType::String, C::Output, V::Discrete, 1, {}, "", "", "copy of label")
+
+enum Var : int { PYSIM_GLUE_TEST_VARIABLES(PYSIM_FMU_VARIABLE_ENUM) kNumVariables };
 
 class Oscillator final : public Model {
  public:
@@ -72,19 +86,7 @@ const ModelSpec& model_spec() {
     s.description = "Damped oscillator for testing pysim's FMI glue";
     using C = Causality;
     using V = Variability;
-    s.variables = {
-        {"omega", VarType::Real, C::Parameter, V::Fixed, 1, {6.0}, "", "rad/s", "natural frequency", 1e-6, 1e6},
-        {"zeta", VarType::Real, C::Parameter, V::Fixed, 1, {0.1}, "", "", "damping ratio", 0.0, 10.0},
-        {"x0", VarType::Real, C::Parameter, V::Fixed, 1, {1.0}, "", "m", "initial position"},
-        {"u", VarType::Real, C::Input, V::Continuous, 2, {0.0, 0.0}, "", "N/kg", "forcing, two components"},
-        {"gain", VarType::Integer, C::Input, V::Discrete, 2, {1, 0}, "", "", "weights of u", -10, 10},
-        {"x", VarType::Real, C::Output, V::Continuous, 1, {}, "", "m", "position"},
-        {"v", VarType::Real, C::Output, V::Continuous, 2, {}, "", "m/s", "velocity and its negative"},
-        {"steps", VarType::Integer, C::Output, V::Discrete, 1, {}, "", "", "steps taken"},
-        {"ok", VarType::Boolean, C::Output, V::Discrete, 1, {}, "", "", "state finite"},
-        {"label", VarType::String, C::Parameter, V::Fixed, 1, {}, "oscillator", "", "a string parameter"},
-        {"tag", VarType::String, C::Output, V::Discrete, 1, {}, "", "", "copy of label"},
-    };
+    s.variables = {PYSIM_GLUE_TEST_VARIABLES(PYSIM_FMU_VARIABLE_SPEC)};
     return s;
   }();
   return spec;
