@@ -4,6 +4,9 @@
 #include <pybind11/pybind11.h>
 #include <pybind11/stl.h>
 
+#include <optional>
+#include <string>
+
 #include "pysim/multibody/algorithms.hpp"
 #include "pysim/multibody/description.hpp"
 #include "pysim/multibody/integrator.hpp"
@@ -25,6 +28,18 @@ void check_size(const Eigen::VectorXd& x, Eigen::Index n, const char* name) {
   if (x.size() != n)
     throw py::value_error(std::string(name) + ": expected " + std::to_string(n) + " values but got " +
                           std::to_string(x.size()));
+}
+
+// External forces from Python: None for none, or an (n_bodies, 6) array of [n, f] per body (body axes, at the
+// mass centre), the layout external_forces() returns.
+bool body_forces(const mb::Model& model, const std::optional<Eigen::MatrixXd>& f, mb::BodyForces& out) {
+  if (!f) return false;
+  if (f->rows() != model.num_bodies() || f->cols() != 6)
+    throw py::value_error("fext: expected an array of shape (" + std::to_string(model.num_bodies()) +
+                          ", 6) but got (" + std::to_string(f->rows()) + ", " + std::to_string(f->cols()) + ")");
+  out.assign(static_cast<size_t>(model.num_bodies()), mb::Vec6::Zero());
+  for (int i = 0; i < model.num_bodies(); ++i) out[static_cast<size_t>(i)] = f->row(i).transpose();
+  return true;
 }
 
 py::dict body_dict(const mb::Body& b) {
@@ -127,27 +142,37 @@ void register_multibody(py::module_& m) {
           py::arg("model"), py::arg("q"), "Joint-space mass matrix (CRBA)");
   sub.def("aba",
           [](const mb::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,
-             const Eigen::Vector4d& qb, const Eigen::Vector3d& wb, const Eigen::Vector3d& dwb) {
+             const Eigen::Vector4d& qb, const Eigen::Vector3d& wb, const Eigen::Vector3d& dwb,
+             const std::optional<Eigen::MatrixXd>& fext) {
             check_size(q, model.nq(), "q");
             check_size(v, model.nv(), "v");
             check_size(tau, model.nv(), "tau");
             mb::Data data(model);
+            mb::BodyForces f;
+            if (body_forces(model, fext, f))
+              return Eigen::VectorXd(mb::aba(model, data, base_motion(qb, wb, dwb), q, v, tau, f));
             return Eigen::VectorXd(mb::aba(model, data, base_motion(qb, wb, dwb), q, v, tau));
           },
           py::arg("model"), py::arg("q"), py::arg("v"), py::arg("tau"), py::arg("q_IF2BB") = q_id,
-          py::arg("omega_BB_BB") = z3, py::arg("domega_BB_BB") = z3,
-          "Forward dynamics (ABA) with joint forces only, under the prescribed base motion");
+          py::arg("omega_BB_BB") = z3, py::arg("domega_BB_BB") = z3, py::arg("fext") = py::none(),
+          "Forward dynamics (ABA) with joint forces tau and optional external forces fext ((n_bodies, 6), [n, f] "
+          "per body in body axes at the mass centre, as external_forces returns), under the prescribed base motion");
   sub.def("rnea",
           [](const mb::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& qdd,
-             const Eigen::Vector4d& qb, const Eigen::Vector3d& wb, const Eigen::Vector3d& dwb) {
+             const Eigen::Vector4d& qb, const Eigen::Vector3d& wb, const Eigen::Vector3d& dwb,
+             const std::optional<Eigen::MatrixXd>& fext) {
             check_size(q, model.nq(), "q");
             check_size(v, model.nv(), "v");
             check_size(qdd, model.nv(), "qdd");
             mb::Data data(model);
+            mb::BodyForces f;
+            if (body_forces(model, fext, f))
+              return Eigen::VectorXd(mb::rnea(model, data, base_motion(qb, wb, dwb), q, v, qdd, f));
             return Eigen::VectorXd(mb::rnea(model, data, base_motion(qb, wb, dwb), q, v, qdd));
           },
           py::arg("model"), py::arg("q"), py::arg("v"), py::arg("qdd"), py::arg("q_IF2BB") = q_id,
-          py::arg("omega_BB_BB") = z3, py::arg("domega_BB_BB") = z3, "Inverse dynamics (RNEA)");
+          py::arg("omega_BB_BB") = z3, py::arg("domega_BB_BB") = z3, py::arg("fext") = py::none(),
+          "Inverse dynamics (RNEA) with optional external forces fext ((n_bodies, 6), as for aba)");
   sub.def("forward_dynamics",
           [](const mb::Model& model, const Eigen::VectorXd& q, const Eigen::VectorXd& v, const Eigen::VectorXd& tau,
              const Eigen::VectorXd& point_force, const Eigen::Vector4d& qb, const Eigen::Vector3d& wb,

@@ -180,8 +180,39 @@ TEST(Algorithms, ForwardDynamicsAddsTheForceElements) {
   forward_kinematics(m, d, base, q, v);
   compute_forces(m, d, q, v, pf);
   const Eigen::VectorXd passive = d.tau_passive;
-  const Eigen::VectorXd tau = rnea(m, d, base, q, v, a, true);
+  const BodyForces fext = d.f_ext;
+  const Eigen::VectorXd tau = rnea(m, d, base, q, v, a, fext);
   EXPECT_NEAR((tau - passive).norm(), 0.0, 1e-11 * std::max(1.0, passive.norm()));
+  // And from ABA with the same external forces and the joint springs and dampers as joint forces: bit for
+  // bit, since forward_dynamics is exactly that.
+  const Eigen::VectorXd a_aba = aba(m, d, base, q, v, passive, fext);
+  EXPECT_EQ(a_aba, a);
+}
+
+TEST(Algorithms, ExternalForcesAreArgumentsNotLeftovers) {
+  // The result of aba and rnea depends on their arguments only, not on what an earlier call left in Data.
+  const Model m = tree();
+  Data d(m), fresh(m);
+  std::mt19937_64 rng(4);
+  const Eigen::VectorXd q = random_q(m, rng), v = random_v(m, rng), tau = random_v(m, rng);
+  Eigen::VectorXd pf(1);
+  pf << 0.7;
+  BaseMotion base;
+  base.omega_BB_BB = Vec3(0.1, -0.2, 0.05);
+  forward_dynamics(m, d, base, q, v, tau, pf);  // leaves the force elements in d.f_ext
+  const Eigen::VectorXd a = aba(m, d, base, q, v, tau);
+  EXPECT_EQ(a, aba(m, fresh, base, q, v, tau));
+  EXPECT_EQ(rnea(m, d, base, q, v, a), rnea(m, fresh, base, q, v, a));
+  // A zero force per body is the same as none.
+  const BodyForces zero(static_cast<size_t>(m.num_bodies()), Vec6::Zero());
+  EXPECT_EQ(aba(m, d, base, q, v, tau, zero), a);
+  EXPECT_EQ(rnea(m, d, base, q, v, a, zero), rnea(m, fresh, base, q, v, a));
+  // A force on one body changes the accelerations by M^-1 J^T f: checked against RNEA, which inverts ABA.
+  BodyForces f = zero;
+  f[static_cast<size_t>(m.num_bodies() - 1)] << 0.01, -0.02, 0.03, 0.5, -0.4, 0.3;
+  const Eigen::VectorXd af = aba(m, d, base, q, v, tau, f);
+  EXPECT_GT((af - a).norm(), 1e-6);
+  EXPECT_NEAR((rnea(m, d, base, q, v, af, f) - tau).norm(), 0.0, 1e-11 * std::max(1.0, tau.norm()));
 }
 
 TEST(Integrator, ConservesEnergyAndRejectsBadOptions) {

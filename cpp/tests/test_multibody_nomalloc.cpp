@@ -63,12 +63,15 @@ TEST(NoMalloc, ForwardDynamicsDoesNotAllocate) {
   Eigen::VectorXd pf = Eigen::VectorXd::Constant(1, 0.5);
   BaseMotion base;
   base.omega_BB_BB = Vec3(0.1, 0.2, 0.3);
+  const BodyForces fext(static_cast<size_t>(m.num_bodies()), Vec6::Constant(0.01));
   double sum = 0.0;
   {
     Counting c;
     for (int k = 0; k < 10; ++k) sum += forward_dynamics(m, d, base, q, v, tau, pf)[0];
     sum += aba(m, d, base, q, v, tau)[1];
+    sum += aba(m, d, base, q, v, tau, fext)[1];
     sum += rnea(m, d, base, q, v, tau)[1];
+    sum += rnea(m, d, base, q, v, tau, fext)[1];
     EXPECT_EQ(c.count(), 0);
   }
   EXPECT_TRUE(std::isfinite(sum));

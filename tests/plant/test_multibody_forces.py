@@ -139,3 +139,25 @@ def test_base_attitude_follows_constant_angular_acceleration(mb, load_model):
     np.testing.assert_allclose(integ.q_IF2BB, q, atol=1e-12)
     # without the Magnus correction term the error would be |h^3/12 w0 x dw| / 2 ~ 1e-7: the test can fail
     assert np.linalg.norm(np.cross(w0, dw)) * h**3 / 24 > 1e-7
+
+
+@pytest.mark.parametrize("which", ["chain", "transceiver"])
+def test_external_forces_are_an_argument_of_aba_and_rnea(mb, load_model, random_state, which):
+    """forward_dynamics = aba with the force elements passed as fext (and the joint springs as joint forces),
+    bit for bit; rnea with the same fext inverts it; no fext is the same as zero forces."""
+    model = load_model(which)
+    rng = np.random.default_rng(5)
+    n, npf = len(model.bodies()), len(model.point_forces())
+    for _ in range(3):
+        q, v = random_state(model, rng, angle=0.3, translation=0.01)
+        tau = rng.normal(size=model.nv) * 1e-3
+        pf = rng.normal(size=npf) * 1e-2
+        fext, tau_passive, _ = mb.external_forces(model, q, v, pf)
+        a = mb.forward_dynamics(model, q, v, tau, pf)
+        np.testing.assert_array_equal(mb.aba(model, q, v, tau + tau_passive, fext=fext), a)
+        np.testing.assert_allclose(mb.rnea(model, q, v, a, fext=fext), tau + tau_passive, rtol=0,
+                                   atol=1e-9 * max(1.0, np.abs(tau + tau_passive).max()))
+        np.testing.assert_array_equal(mb.aba(model, q, v, tau, fext=np.zeros((n, 6))), mb.aba(model, q, v, tau))
+        np.testing.assert_array_equal(mb.rnea(model, q, v, a, fext=np.zeros((n, 6))), mb.rnea(model, q, v, a))
+    with pytest.raises(ValueError, match=r"fext: expected an array of shape"):
+        mb.aba(model, q, v, tau, fext=np.zeros((n + 1, 6)))

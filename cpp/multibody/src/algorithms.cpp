@@ -1,5 +1,6 @@
 #include "pysim/multibody/algorithms.hpp"
 
+#include <cassert>
 #include <type_traits>
 
 #include <Eigen/Cholesky>
@@ -185,17 +186,18 @@ Vec6 free_S_inverse_transpose(const Mat6& S, const Vec3& b, const Vec6& tau) {
   return x;
 }
 
-// ABA passes 2 and 3 (RBDA Table 7.1) on the kinematics in data, joint forces data.tau, forces data.f_ext.
-// A free joint passes no inertia to its parent (its I^a = IA - U D^-1 U^T vanishes for a square S) and the bias
+// ABA passes 2 and 3 (RBDA Table 7.1) on the kinematics in data, joint forces data.tau and the external
+// forces fext (nullptr: none). A free joint passes no inertia to its parent (its I^a = IA - U D^-1 U^T vanishes for a square S) and the bias
 // force p^a = S^-T tau; its acceleration follows from a_i = IA^-1 (S^-T tau - p^A) (RBDA section 7.3, a 6-DOF
 // joint as a floating base), which avoids the 6x6 D^-1.
-void aba_passes(const Model& model, Data& data, const BaseMotion& base) {
+void aba_passes(const Model& model, Data& data, const BaseMotion& base, const BodyForces* fext) {
   const int n = model.num_bodies();
   for (int i = 0; i < n; ++i) {
     const auto si = static_cast<size_t>(i);
     const Body& b = model.body(i);
     data.IA[si] = data.I[si];
-    data.pA[si] = cross_force(data.v[si], inertia_times(b.mass, b.inertia, data.v[si])) - data.f_ext[si];
+    data.pA[si] = cross_force(data.v[si], inertia_times(b.mass, b.inertia, data.v[si]));
+    if (fext) data.pA[si] -= (*fext)[si];
   }
   for (int i = n - 1; i >= 1; --i) {
     const Body& b = model.body(i);
@@ -344,8 +346,11 @@ void compute_forces(const Model& model, Data& data, ConstRef q, ConstRef v, Cons
   }
 }
 
-const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
-                            ConstRef qdd, bool use_external_forces) {
+namespace {
+
+// RNEA (RBDA Table 5.1) with the external forces fext (nullptr: none).
+const Eigen::VectorXd& rnea_impl(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                                 ConstRef qdd, const BodyForces* fext) {
   kinematics_pass(model, data, base, q, v, true);
   const int n = model.num_bodies();
   data.a[0] << base.domega_BB_BB, Vec3::Zero();
@@ -360,7 +365,7 @@ const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& ba
     data.a[si] = a;
     data.f[si] = inertia_times(b.mass, b.inertia, a) +
                  cross_force(data.v[si], inertia_times(b.mass, b.inertia, data.v[si]));
-    if (use_external_forces) data.f[si] -= data.f_ext[si];
+    if (fext) data.f[si] -= (*fext)[si];
   }
   for (int i = n - 1; i >= 1; --i) {
     const Body& b = model.body(i);
@@ -373,6 +378,19 @@ const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& ba
       data.f[static_cast<size_t>(b.parent)] += data.X_parent[si].transpose_apply_force(data.f[si]);
   }
   return data.tau_rnea;
+}
+
+}  // namespace
+
+const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                            ConstRef qdd, const BodyForces& fext) {
+  assert(fext.size() == static_cast<size_t>(model.num_bodies()));
+  return rnea_impl(model, data, base, q, v, qdd, &fext);
+}
+
+const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                            ConstRef qdd) {
+  return rnea_impl(model, data, base, q, v, qdd, nullptr);
 }
 
 const Eigen::MatrixXd& crba(const Model& model, Data& data, ConstRef q) {
@@ -412,11 +430,19 @@ const Eigen::MatrixXd& crba(const Model& model, Data& data, ConstRef q) {
 }
 
 const Eigen::VectorXd& aba(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                           ConstRef tau, const BodyForces& fext) {
+  assert(fext.size() == static_cast<size_t>(model.num_bodies()));
+  kinematics_pass(model, data, base, q, v, true);
+  data.tau = tau;
+  aba_passes(model, data, base, &fext);
+  return data.ddq;
+}
+
+const Eigen::VectorXd& aba(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
                            ConstRef tau) {
   kinematics_pass(model, data, base, q, v, true);
-  for (auto& f : data.f_ext) f.setZero();
   data.tau = tau;
-  aba_passes(model, data, base);
+  aba_passes(model, data, base, nullptr);
   return data.ddq;
 }
 
@@ -425,7 +451,7 @@ const Eigen::VectorXd& forward_dynamics(const Model& model, Data& data, const Ba
   kinematics_pass(model, data, base, q, v, true);
   compute_forces(model, data, q, v, point_force);
   data.tau = tau + data.tau_passive;
-  aba_passes(model, data, base);
+  aba_passes(model, data, base, &data.f_ext);
   return data.ddq;
 }
 

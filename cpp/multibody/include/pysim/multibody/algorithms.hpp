@@ -14,7 +14,11 @@
 //   free    q = [p (3), q_inb2body (4, x y z w)], v = [dp/dt in the inboard frame (3), omega of the body
 //           relative to the inboard body, in body axes (3)]  (SD/FAST's sixdof: sliders, then a ball)
 // The algorithms do not allocate (Data is sized by its constructor); quaternions in q are normalised on use.
+// External forces are an argument of the dynamics algorithms, as in Pinocchio's aba(model, data, q, v, tau,
+// fext): nothing an earlier call left in Data changes what a later one computes.
 #pragma once
+
+#include <vector>
 
 #include <Eigen/Core>
 
@@ -24,28 +28,39 @@ namespace pysim::multibody {
 
 using ConstRef = Eigen::Ref<const Eigen::VectorXd>;
 
+//! [N m, N] one external spatial force [n; f] per body (num_bodies() of them), body coordinates at the mass
+//! centre; the base's entry is ignored (its motion is prescribed).
+using BodyForces = std::vector<Vec6>;
+
 //! Positions, orientations, motion subspaces, spatial velocities and velocity products of every body.
 void forward_kinematics(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v);
 
 //! Force elements at the state left by forward_kinematics: bushings and point forces (magnitudes
-//! point_force, one per Model::point_forces()) into data.f_ext, joint springs and dampers into
-//! data.tau_passive, and data.potential_energy.
+//! point_force, one per Model::point_forces()) as body forces into data.f_ext (the result of this call, to
+//! pass on to aba or rnea), joint springs and dampers into data.tau_passive, and data.potential_energy.
 void compute_forces(const Model& model, Data& data, ConstRef q, ConstRef v, ConstRef point_force);
 
-//! Inverse dynamics (RNEA): the joint forces that give accelerations qdd at (q, v) under the base motion,
-//! with the external forces in data.f_ext (set them to zero for none). Returns data.tau_rnea.
+//! Inverse dynamics (RNEA, RBDA Table 5.1): the joint forces that give accelerations qdd at (q, v) under the
+//! base motion, with the external forces fext acting on the bodies. Returns data.tau_rnea.
 const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
-                            ConstRef qdd, bool use_external_forces = false);
+                            ConstRef qdd, const BodyForces& fext);
+//! Inverse dynamics without external forces.
+const Eigen::VectorXd& rnea(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                            ConstRef qdd);
 
 //! Joint-space mass matrix (CRBA), symmetric, into data.M.
 const Eigen::MatrixXd& crba(const Model& model, Data& data, ConstRef q);
 
-//! Forward dynamics (ABA) with joint forces tau and no force elements. Returns data.ddq.
+//! Forward dynamics (ABA, RBDA Table 7.1) with joint forces tau and the external forces fext acting on the
+//! bodies. Returns data.ddq.
+const Eigen::VectorXd& aba(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
+                           ConstRef tau, const BodyForces& fext);
+//! Forward dynamics with joint forces tau only (no external forces, no force elements).
 const Eigen::VectorXd& aba(const Model& model, Data& data, const BaseMotion& base, ConstRef q, ConstRef v,
                            ConstRef tau);
 
 //! Forward dynamics with the force elements: joint forces tau plus springs and dampers, bushings, and point
-//! forces of magnitudes point_force. Returns data.ddq.
+//! forces of magnitudes point_force (compute_forces, then aba with data.f_ext). Returns data.ddq.
 const Eigen::VectorXd& forward_dynamics(const Model& model, Data& data, const BaseMotion& base, ConstRef q,
                                         ConstRef v, ConstRef tau, ConstRef point_force);
 

@@ -27,7 +27,7 @@ struct Data {
   std::vector<Vec6> c;              //!< velocity-product acceleration c_J + v x v_J (RBDA Table 5.1)
   std::vector<Mat6> S;              //!< motion subspace, first nv columns used, body coordinates
   std::vector<Mat6> I;              //!< spatial inertia at the mass centre
-  std::vector<Vec6> f_ext;          //!< [N m, N] external spatial force on the body, body coordinates
+  std::vector<Vec6> f_ext;          //!< [N m, N] force elements' spatial force on the body (compute_forces)
   std::vector<Vec6> f;              //!< body forces (RNEA)
   std::vector<Mat6> IA, Ic;         //!< articulated (ABA) and composite (CRBA) inertias
   std::vector<Vec6> pA;             //!< articulated bias forces
