@@ -1,4 +1,5 @@
-# Core libraries: no FMI and no Python in them.
+# Core libraries: no FMI and no Python in them; pysim_common holds the numbers they share.
+add_subdirectory(common)
 foreach(lib multibody transceiver detector processing)
   if(EXISTS "${CMAKE_CURRENT_SOURCE_DIR}/${lib}/CMakeLists.txt")
     add_subdirectory(${lib})

@@ -9,12 +9,17 @@ from __future__ import annotations
 
 import math
 
-ARRAY_PX = 128  #: [px] pixels per side of the focal-plane array
-WINDOW_PX = 4  #: [px] side of a readable subwindow
-N_WINDOWS = 64  #: readable subwindows per frame
-READ_PIXELS = N_WINDOWS * WINDOW_PX * WINDOW_PX  #: 1024 counters of each kind (U, V, S) per frame
-K_OS = 125000.0  #: [px/rad] optical sensitivity K_OS = 1/8e-6 (paper eq. 8)
+# The focal-plane numbers come from the C++ core (cpp/common/include/pysim/focal_plane.hpp), which the detector,
+# the processing and the optics are compiled with; only what follows from them is computed here.
+from ._core.constants import (  # noqa: F401 (re-exported)
+    ARRAY_PX,  # [px] pixels per side of the focal-plane array
+    BORESIGHT_PX,  # [px] uplink spot with every attitude at identity (eq. 7)
+    FOLD_OFFSET_PX,  # [px] downlink minus uplink spot at identity (eq. 18)
+    K_OS,  # [px/rad] optical sensitivity K_OS = 1/8e-6 (paper eq. 8)
+    N_WINDOWS,  # readable subwindows per frame
+    READ_PIXELS,  # 1024 counters of each kind (U, V, S) per frame
+    WINDOW_PX,  # [px] side of a readable subwindow
+)
+
 URAD_PER_PX = 1e6 / K_OS  #: [urad/px] one pixel is 8 urad
-BORESIGHT_PX = (64.0, 64.0)  #: [px] uplink spot with every attitude at identity (eq. 7)
-FOLD_OFFSET_PX = (26.0, 26.0)  #: [px] downlink minus uplink spot at identity (eq. 18)
 TWO_PI = 2.0 * math.pi

@@ -2,4 +2,5 @@
 add_library(pysim_detector STATIC src/array.cpp src/counters.cpp src/random.cpp)
 target_include_directories(pysim_detector PUBLIC "${CMAKE_CURRENT_SOURCE_DIR}/include")
 target_compile_features(pysim_detector PUBLIC cxx_std_17)
+target_link_libraries(pysim_detector PUBLIC pysim_common)
 target_compile_options(pysim_detector PRIVATE ${PYSIM_WARNINGS})

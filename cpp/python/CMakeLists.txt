@@ -1,6 +1,6 @@
 # pysim._core: thin pybind11 bindings, one register_<library>.cpp per core library.
-set(_sources module.cpp)
-set(_libs)
+set(_sources module.cpp register_constants.cpp)
+set(_libs pysim_common)
 foreach(lib multibody transceiver detector processing)
   if(TARGET pysim_${lib})
     list(APPEND _sources register_${lib}.cpp)

@@ -6,6 +6,7 @@
 #include <cstdio>
 #include <fstream>
 
+#include "pysim/focal_plane.hpp"
 #include "pysim/multibody/description.hpp"
 #include "pysim/transceiver/plant.hpp"
 
@@ -31,6 +32,25 @@ PlantInputs moving_inputs(int k) {
 }
 
 }  // namespace
+
+TEST(Transceiver, BuiltInOpticsAreTheFocalPlaneInterfaceNumbers) {
+  // The built-in transceiver.sys sets the optics from its own block; they must be the numbers the detector and
+  // the processing are built for (pysim/focal_plane.hpp), and a plant at rest puts the spots where they say.
+  namespace fp = pysim::focal_plane;
+  auto plant = make();
+  ASSERT_TRUE(plant);
+  const Optics& o = plant->transceiver().optics;
+  EXPECT_EQ(o.pixels_per_radian, fp::kPixelsPerRadian);
+  EXPECT_EQ(o.centre, Eigen::Vector2d(fp::kBoresightX, fp::kBoresightY));
+  EXPECT_EQ(o.fold_offset, Eigen::Vector2d(fp::kFoldOffsetX, fp::kFoldOffsetY));
+  PlantOutputs y;
+  std::string err;
+  ASSERT_TRUE(plant->initialize(0.0, PlantInputs{}, y, err)) << err;
+  EXPECT_EQ(y.uplink_x, fp::kBoresightX);
+  EXPECT_EQ(y.uplink_y, fp::kBoresightY);
+  EXPECT_EQ(y.downlink_x, fp::kBoresightX + fp::kFoldOffsetX);
+  EXPECT_EQ(y.downlink_y, fp::kBoresightY + fp::kFoldOffsetY);
+}
 
 TEST(Transceiver, BuiltInDescriptionAndReferenceOutputs) {
   auto plant = make();

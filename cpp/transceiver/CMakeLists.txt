@@ -18,5 +18,5 @@ add_library(pysim_transceiver STATIC
   src/linearize.cpp
   "${CMAKE_CURRENT_BINARY_DIR}/builtin_description.cpp")
 target_include_directories(pysim_transceiver PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
-target_link_libraries(pysim_transceiver PUBLIC pysim_multibody Eigen3::Eigen)
+target_link_libraries(pysim_transceiver PUBLIC pysim_multibody pysim_common Eigen3::Eigen)
 target_compile_options(pysim_transceiver PRIVATE ${PYSIM_WARNINGS})

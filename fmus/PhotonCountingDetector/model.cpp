@@ -16,28 +16,33 @@
 
 #include "fmu_model.hpp"
 #include "pysim/detector/array.hpp"
+#include "pysim/focal_plane.hpp"
 
 namespace pysim::fmu {
 
 namespace {
 
 namespace det = pysim::detector;
+namespace fp = pysim::focal_plane;
 
 // The variable table, in value-reference order (docs/fmi.md): X(enumerator, VariableSpec fields). It is
 // expanded into the enum Var (positions in the table) and into model_spec(), so the two cannot disagree.
 #define PYSIM_PHOTON_COUNTING_DETECTOR_VARIABLES(X) \
-  X(kUplinkX, "uplink.x", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, column") \
-  X(kUplinkY, "uplink.y", VarType::Real, C::Input, V::Continuous, 1, {64.0}, "", "px", "uplink spot centre, row") \
+  X(kUplinkX, "uplink.x", VarType::Real, C::Input, V::Continuous, 1, {fp::kBoresightX}, "", "px", "uplink spot centre, column") \
+  X(kUplinkY, "uplink.y", VarType::Real, C::Input, V::Continuous, 1, {fp::kBoresightY}, "", "px", "uplink spot centre, row") \
   X(kUplinkFlux, "uplink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s", \
     "mean uplink signal intensity over the whole array (lambda_s)", 0.0, inf) \
-  X(kDownlinkX, "downlink.x", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, column") \
-  X(kDownlinkY, "downlink.y", VarType::Real, C::Input, V::Continuous, 1, {90.0}, "", "px", "downlink spot centre, row") \
+  X(kDownlinkX, "downlink.x", VarType::Real, C::Input, V::Continuous, 1, {fp::kBoresightX + fp::kFoldOffsetX}, "", "px", \
+    "downlink spot centre, column") \
+  X(kDownlinkY, "downlink.y", VarType::Real, C::Input, V::Continuous, 1, {fp::kBoresightY + fp::kFoldOffsetY}, "", "px", \
+    "downlink spot centre, row") \
   X(kDownlinkFlux, "downlink.flux", VarType::Real, C::Input, V::Continuous, 1, {0.0}, "", "photons/s", \
     "downlink intensity, 0 while the laser is off", 0.0, inf) \
   X(kWindowX0, "window.x0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_origins(), "", "", \
-    "column of the top-left pixel of each readable 4x4 subwindow [px]; negative: window off", -inf, 124) \
+    "column of the top-left pixel of each readable 4x4 subwindow [px]; negative: window off", -inf, \
+    fp::kMaxWindowOrigin) \
   X(kWindowY0, "window.y0", VarType::Integer, C::Input, V::Discrete, det::kWindows, mode1_rows(), "", "", \
-    "row of the top-left pixel of each readable 4x4 subwindow [px]", -inf, 124) \
+    "row of the top-left pixel of each readable 4x4 subwindow [px]", -inf, fp::kMaxWindowOrigin) \
   X(kFrame, "frame", VarType::Integer, C::Output, V::Discrete, 1, {}, "", "", \
     "completed integrations; the counters hold the last completed one") \
   X(kU, "U", VarType::Real, C::Output, V::Discrete, det::kReadPixels, {}, "", "", \

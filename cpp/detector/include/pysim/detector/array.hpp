@@ -7,8 +7,8 @@
 // independent Poisson counts is Poisson with the summed mean, drawing once per frame from the accumulated
 // means gives exactly the statistics of photon arrivals counted along the spots' paths.
 //
-// Focal-plane convention (ICD): x is the column, y the row; pixel (row i, column j) covers [j, j+1) x [i, i+1);
-// pixel index = 128 i + j.
+// Focal-plane convention (pysim/focal_plane.hpp, docs/detector.md): x is the column, y the row; pixel (row i,
+// column j) covers [j, j+1) x [i, i+1); pixel index = 128 i + j.
 #pragma once
 
 #include <array>
@@ -18,15 +18,17 @@
 
 #include "pysim/detector/counters.hpp"
 #include "pysim/detector/random.hpp"
+#include "pysim/focal_plane.hpp"
 
 namespace pysim::detector {
 
-inline constexpr int kSide = 128;                  //!< pixels per side of the array
-inline constexpr int kPixels = kSide * kSide;      //!< 16384
-inline constexpr int kWindowSide = 4;              //!< readable subwindows are 4 x 4 pixels
-inline constexpr int kWindowPixels = 16;
-inline constexpr int kWindows = 64;                //!< readable subwindows
-inline constexpr int kReadPixels = kWindows * kWindowPixels;  //!< 1024
+// The array's geometry, defined once for the detector, the processing and the optics (pysim/focal_plane.hpp).
+inline constexpr int kSide = focal_plane::kSide;                  //!< 128 pixels per side of the array
+inline constexpr int kPixels = focal_plane::kPixels;              //!< 16384
+inline constexpr int kWindowSide = focal_plane::kWindowSide;      //!< readable subwindows are 4 x 4 pixels
+inline constexpr int kWindowPixels = focal_plane::kWindowPixels;  //!< 16
+inline constexpr int kWindows = focal_plane::kWindows;            //!< 64 readable subwindows
+inline constexpr int kReadPixels = focal_plane::kReadPixels;      //!< 1024
 
 //! Parameters of the array model. Defaults: see docs/detector.md for the source or assumption of each.
 struct ArrayParams {
@@ -117,7 +119,7 @@ class Integration {
     DrawCache cache;
     draw(m, frame, pixel, U, V, S, cache);
   }
-  //! Reads 64 subwindows in ICD order (index 16 k + 4 i + j): a window with x0 < 0 reads 0. Every other
+  //! Reads 64 subwindows in readout order (index 16 k + 4 i + j): a window with x0 < 0 reads 0. Every other
   //! window must lie inside the array (check_windows). Does not allocate.
   void read_windows(const ArrayModel& m, uint64_t frame, const int32_t* x0, const int32_t* y0, double* U,
                     double* V, double* S) const;

@@ -3,11 +3,11 @@
 // noexcept and return a status), deterministic, and no dependency beyond the C++17 standard library.
 // Configuration (the constructor) may allocate and throw; it happens once, on the ground as it were.
 //
-// Inputs per frame are the readout of the 64 subwindows of 4 x 4 pixels (ICD order: U[16 k + 4 i + j] for
+// Inputs per frame are the readout of the 64 subwindows of 4 x 4 pixels (readout order: U[16 k + 4 i + j] for
 // window k, row i, column j) and the windows' top-left pixels x0[k], y0[k] (x0 < 0: window off).
 //
 // Decisions where the paper is loose (docs/processing.md):
-//  - eq 23 is normalised: x = x0 + sum_j (j + 0.5) sum_i W_ij / Z (DESIGN).
+//  - eq 23 is normalised: x = x0 + sum_j (j + 0.5) sum_i W_ij / Z.
 //  - eq 33 is a weighted mean of the valid windows' centroids, weights Z(k) by default (the pooled centroid of
 //    the valid windows) or equal weights (eq 33 divided by the number of valid windows).
 //  - Window roles follow from the mode: in modes 1 and 2 every active window looks for the uplink; in mode 3
@@ -24,17 +24,19 @@
 #include <string>
 #include <vector>
 
+#include "pysim/focal_plane.hpp"
 #include "pysim/processing/phase.hpp"
 #include "pysim/processing/statistics.hpp"
 
 namespace pysim::processing {
 
-inline constexpr int kSide = 128;           //!< array size [px]
-inline constexpr int kWindowSide = 4;       //!< readout subwindow [px]
-inline constexpr int kWindowPixels = 16;
-inline constexpr int kWindows = 64;
-inline constexpr int kReadPixels = kWindows * kWindowPixels;
-inline constexpr int kMaxWindowOrigin = kSide - kWindowSide;  //!< 124
+// The readout geometry, defined once for the detector, the processing and the optics (pysim/focal_plane.hpp).
+inline constexpr int kSide = focal_plane::kSide;                        //!< [px] 128, array size
+inline constexpr int kWindowSide = focal_plane::kWindowSide;            //!< [px] 4, readout subwindow
+inline constexpr int kWindowPixels = focal_plane::kWindowPixels;        //!< 16
+inline constexpr int kWindows = focal_plane::kWindows;                  //!< 64
+inline constexpr int kReadPixels = focal_plane::kReadPixels;            //!< 1024
+inline constexpr int kMaxWindowOrigin = focal_plane::kMaxWindowOrigin;  //!< [px] 124
 
 enum class Status : int {
   Ok = 0,
@@ -85,7 +87,7 @@ struct Config {
   // Section 5: the beacon-phase tracker and the phase-locked centroid (phase.hpp). The tracker always runs
   // (its state is reported); only centroid_statistic = PhaseLocked lets it change a centroid.
   CentroidStatistic centroid_statistic = CentroidStatistic::Detection;
-  double frame_time = 0.01;          //!< [s] time between frames (DESIGN: 10 ms), for the loop bandwidth
+  double frame_time = 0.01;          //!< [s] time between frames (default: 10 ms, 100 Hz frames), for the loop bandwidth
   int phase_loop_order = 2;          //!< [-] 1 (phase) or 2 (phase and rate: follows a clock-rate offset)
   double phase_loop_bandwidth = 1.0; //!< [Hz] one-sided noise bandwidth B_L of the tracker
   double phase_lock_max_error = 0.1; //!< [slots] lock when the predicted tracking-error std is below this
@@ -161,7 +163,7 @@ class Processor {
   //! Forgets the background estimate, the AND history, the Schmitt state and the phase tracker.
   void reset() noexcept;
 
-  //! Processes one frame. U, V, S hold kReadPixels values each in ICD order. Never allocates or throws.
+  //! Processes one frame. U, V, S hold kReadPixels values each in readout order. Never allocates or throws.
   Status process(int mode, const int32_t* x0, const int32_t* y0, const double* U, const double* V,
                  const double* S, FrameResult& out) noexcept;
   Status process(const Layout& l, const double* U, const double* V, const double* S, FrameResult& out) noexcept {

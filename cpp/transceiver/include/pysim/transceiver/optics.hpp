@@ -13,6 +13,7 @@
 #include <Eigen/Core>
 #include <string>
 
+#include "pysim/focal_plane.hpp"
 #include "pysim/multibody/spatial.hpp"
 
 namespace pysim::transceiver {
@@ -21,10 +22,12 @@ using multibody::Mat3;
 using multibody::Vec3;
 using multibody::Vec4;
 
+// Defaults are the interface numbers of pysim/focal_plane.hpp; the system description's optics block sets them
+// (the built-in transceiver.sys gives the same values, which cpp/tests/test_transceiver_plant.cpp checks).
 struct Optics {
-  double pixels_per_radian = 125000.0;            //!< [px/rad] K_OS = 1/8e-6 (eq. 8)
-  Eigen::Vector2d centre{64.0, 64.0};             //!< [px] bias of eq. 7
-  Eigen::Vector2d fold_offset{26.0, 26.0};        //!< [px] extra bias of eq. 18 (fold mirror)
+  double pixels_per_radian = focal_plane::kPixelsPerRadian;  //!< [px/rad] K_OS = 1/8e-6 (eq. 8)
+  Eigen::Vector2d centre{focal_plane::kBoresightX, focal_plane::kBoresightY};         //!< [px] bias of eq. 7
+  Eigen::Vector2d fold_offset{focal_plane::kFoldOffsetX, focal_plane::kFoldOffsetY};  //!< [px] extra bias of eq. 18 (fold mirror)
   Vec3 fsm_normal_PF{0.0, 1.0, 0.0};              //!< [-] mirror normal at zero joint angles (n of eq. 11)
   Vec3 downlink_incident_PF{0.0, -1.0, 0.0};      //!< [-] propagation direction of the beam arriving at the FSM
   Vec3 fsm_pin1_PF = Vec3::UnitZ();               //!< [-] u-joint pin 1 (eq. 11)
