@@ -1,7 +1,7 @@
 cmake_minimum_required(VERSION 3.22)
 project(pysim LANGUAGES C CXX)
 
-# C++17 core, FMUs and the pybind11 module pysim._core (see DESIGN: one core, two faces).
+# C++17 core, FMUs and the pybind11 module pysim._core: one core, two faces (docs/index.md).
 set(CMAKE_CXX_STANDARD 17)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)
 set(CMAKE_CXX_EXTENSIONS OFF)

@@ -41,7 +41,7 @@ function(pysim_add_fmu)
     target_include_directories(${bin} SYSTEM PRIVATE "${PYSIM_FMI_HEADERS}")
     target_link_libraries(${bin} PRIVATE ${model})
     target_compile_options(${bin} PRIVATE ${PYSIM_WARNINGS} -fvisibility=hidden -fvisibility-inlines-hidden)
-    # Self-contained binary: static C++ runtime and dependencies, their symbols hidden (ICD: Artifacts).
+    # Self-contained binary: static C++ runtime and dependencies, their symbols hidden (docs/fmi.md: Binaries).
     target_link_options(${bin} PRIVATE -static-libstdc++ -static-libgcc -Wl,--exclude-libs,ALL -Wl,--no-undefined)
     set_target_properties(${bin} PROPERTIES OUTPUT_NAME ${F_NAME} PREFIX ""
                           LIBRARY_OUTPUT_DIRECTORY "${tree}/binaries/${platform}")

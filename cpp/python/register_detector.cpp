@@ -62,8 +62,8 @@ std::vector<double> map_from(const py::object& m) {
 }
 
 // Runs n_frames integrations of steps_per_frame steps (step s spans [(first_step + s) h, (first_step + s) h + h]
-// seconds from the beacon epoch, as the FMU with start time 0 does) and reads either the 64 windows (ICD
-// order) or the whole array.
+// seconds from the beacon epoch, as the FMU with start time 0 does) and reads either the 64 windows (readout
+// order 16 k + 4 i + j) or the whole array.
 py::dict simulate(const ArrayParams& p, py::object ux, py::object uy, py::object uf, py::object dx, py::object dy,
                   py::object df, int steps_per_frame, double h, int n_frames, py::object x0_obj, py::object y0_obj,
                   long long first_step, py::object background_map, bool expected) {
@@ -205,7 +205,7 @@ void register_detector(py::module_& m) {
         R"(Simulates n_frames integrations as the PhotonCountingDetector FMU does (start time 0).
 
 Inputs are per communication step (arrays of steps_per_frame * n_frames values) or scalars. With x0, y0
-(64 top-left pixels) returns the readout in ICD order, arrays (n_frames, 1024); without, the whole array,
+(64 top-left pixels) returns the readout in order 16 k + 4 i + j, arrays (n_frames, 1024); without, the whole array,
 arrays (n_frames, 128, 128) indexed [frame, row, column]. expected=True returns the mean counts instead of
 a draw. The counts of a pixel depend only on (seed, frame index, pixel), so they equal the FMU's bit for bit.
 Returns a dict with U, V, S.)");

@@ -40,7 +40,7 @@ void register_transceiver(py::module_& m) {
             }
           });
 
-  py::class_<tr::PlantInputs>(sub, "PlantInputs", "Inputs held constant over a step (ICD names in brackets)")
+  py::class_<tr::PlantInputs>(sub, "PlantInputs", "Inputs held constant over a step (FMU variable names in brackets)")
       .def(py::init<>())
       .def_readwrite("q_IF2BB", &tr::PlantInputs::q_IF2BB, "[basebody.q] scalar last")
       .def_readwrite("w_BB_BB", &tr::PlantInputs::w_BB_BB, "[basebody.w] rad/s")
@@ -49,7 +49,7 @@ void register_transceiver(py::module_& m) {
       .def_readwrite("voicecoil_f", &tr::PlantInputs::voicecoil_f, "[voicecoil.f] N")
       .def_readwrite("fsm_tau", &tr::PlantInputs::fsm_tau, "[fsm.tau] N m");
 
-  py::class_<tr::PlantOutputs>(sub, "PlantOutputs", "Outputs (ICD TransceiverPlant outputs)")
+  py::class_<tr::PlantOutputs>(sub, "PlantOutputs", "Outputs (the TransceiverPlant FMU's outputs)")
       .def(py::init<>())
       .def_readonly("gimbal_angle", &tr::PlantOutputs::gimbal_angle)
       .def_readonly("gimbal_rate", &tr::PlantOutputs::gimbal_rate)
@@ -221,6 +221,6 @@ void register_transceiver(py::module_& m) {
           },
           py::arg("params") = tr::PlantParams(), py::arg("step") = 1e-6,
           "Linearisation about the reference configuration, base at rest: dict of A, B, C, D and names. "
-          "Inputs: gimbal torques, voice-coil forces, FSM torques; outputs: ICD outputs (platform rotation as a "
+          "Inputs: gimbal torques, voice-coil forces, FSM torques; outputs: the FMU's outputs (platform rotation as a "
           "rotation vector), noise-free");
 }

@@ -1,4 +1,4 @@
-// Spatial algebra and the quaternion convention (ICD.md: [x y z w], scalar last, passive).
+// Spatial algebra and the quaternion convention (docs/multibody.md: [x y z w], scalar last, passive).
 #include <gtest/gtest.h>
 
 #include <cmath>

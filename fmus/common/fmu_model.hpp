@@ -35,7 +35,7 @@ enum class Variability { Fixed, Tunable, Discrete, Continuous };
 //! One row of a model's variable table. Arrays (size > 1) become name[1]..name[size] scalars in FMI 2 and
 //! one array variable with a Dimension in FMI 3.
 struct VariableSpec {
-  std::string name;             //!< ICD base name, e.g. "basebody.q"
+  std::string name;             //!< base name (docs/fmus.md), e.g. "basebody.q"
   VarType type = VarType::Real;
   Causality causality = Causality::Input;
   Variability variability = Variability::Continuous;

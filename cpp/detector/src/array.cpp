@@ -110,7 +110,7 @@ std::string check(const SpotInputs& in) {
 std::string check_windows(const int32_t* x0, const int32_t* y0, int n) {
   constexpr int kMax = kSide - kWindowSide;
   for (int k = 0; k < n; ++k) {
-    if (x0[k] < 0) continue;  // switched off (ICD)
+    if (x0[k] < 0) continue;  // switched off (docs/detector.md)
     if (x0[k] > kMax || y0[k] < 0 || y0[k] > kMax) {
       char buf[200];
       std::snprintf(buf, sizeof(buf),
@@ -315,7 +315,7 @@ void Integration::read_windows(const ArrayModel& m, uint64_t frame, const int32_
   for (int k = 0; k < kWindows; ++k) {
     for (int i = 0; i < kWindowSide; ++i)
       for (int j = 0; j < kWindowSide; ++j) {
-        const int o = kWindowPixels * k + kWindowSide * i + j;  // ICD order
+        const int o = kWindowPixels * k + kWindowSide * i + j;  // readout order
         if (x0[k] < 0) {
           U[o] = V[o] = S[o] = 0.0;
         } else {

@@ -289,7 +289,7 @@ Status Processor::process(int mode, const int32_t* x0, const int32_t* y0, const 
     w.Z = z;
     w.sum_S = s;
     const double centre = 0.5 * (a + b);
-    // eq 23 normalised by Z (DESIGN); a window with Z <= 0 has no centroid and reports its centre.
+    // eq 23 normalised by Z (a decision, docs/processing.md); a window with Z <= 0 has no centroid and reports its centre.
     w.x = x0[k] + (z > 0.0 ? zx / z : centre);
     w.y = y0[k] + (z > 0.0 ? zy / z : centre);
     sx_s[k] = sx;

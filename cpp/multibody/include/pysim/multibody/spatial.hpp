@@ -1,5 +1,5 @@
 // Spatial vector algebra after Featherstone, "Rigid Body Dynamics Algorithms" (RBDA, 2008), chapter 2,
-// and the project's quaternion convention (ICD.md): q = [x, y, z, w], scalar last, passive
+// and the project's quaternion convention (docs/multibody.md, Conventions): q = [x, y, z, w], scalar last, passive
 // (q_A2B maps vectors in A into B: v_B = C(q_A2B) v_A).
 //
 // Spatial motion and force vectors are stacked [angular; linear] as in RBDA. A body's coordinate frame has
@@ -37,7 +37,7 @@ inline Mat3 axis_angle(const Vec3& u, double angle) {
   return R;
 }
 
-// ---- Quaternions [x, y, z, w], scalar last, passive (ICD.md) ----
+// ---- Quaternions [x, y, z, w], scalar last, passive (docs/multibody.md) ----
 
 //! Direction cosine matrix C(q) of a passive quaternion: v_B = C(q_A2B) v_A (paper eq. 6).
 //! C(q) = (w^2 - e.e) I + 2 e e^T - 2 w skew(e). Equals the transpose of the active rotation R_AB that turns

@@ -8,7 +8,7 @@
 //  * Gaussian (eq 22 as printed, generalised to n pixels): Z ~ Normal(E[Z], Var[Z]) with the Gaussian
 //    counters of eqs 20-21, i.e. E[W] = 2 mu (0 for the robust statistic), sd[W] = 2 mu:
 //        gamma = 2 n mu - 2 sqrt(n) mu Phi^-1(PFA)          (robust: - 2 sqrt(n) mu Phi^-1(PFA)).
-//    For n = 16 and T_int = 4 N T_s (N square-wave periods of 4 slots, the ICD's reading of the paper's
+//    For n = 16 and T_int = 4 N T_s (N square-wave periods of 4 slots, the project's reading of the paper's
 //    "T_int = N T_s") this is the printed 128 N T_s lambda_b - 32 N T_s lambda_b Phi^-1(PFA).
 //  * ChiSquare: what eq 22 approximates. With Gaussian U, V (variance mu each, independent under a uniform
 //    background) Z / mu is chi-square with 2n degrees of freedom exactly:

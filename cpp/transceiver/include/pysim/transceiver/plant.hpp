@@ -1,6 +1,6 @@
 // The transceiver plant: the five-body isolator of the paper's Figure 1 (section 2.1) integrated by CVODE,
 // its six LVDTs (eqs. 1-3) with white noise, K_pose (eq. 4), K_vcf (eq. 5) and the optics (eqs. 6-19).
-// This is the model the TransceiverPlant FMU wraps (names: ICD.md). The API never throws and never exits:
+// This is the model the TransceiverPlant FMU wraps (its variables: docs/fmus.md; frames: docs/transceiver.md). The API never throws and never exits:
 // failures return false / nullptr with a message.
 //
 // LVDT noise: white, one-sided PSD density^2, drawn once per step with sigma = density / sqrt(2 h). The
@@ -55,7 +55,7 @@ struct PlantInputs {
   Eigen::Vector2d fsm_tau = Eigen::Vector2d::Zero();             //!< [N m] FSM u-joint torques (pin 1, pin 2)
 };
 
-struct PlantOutputs {  // the ICD's TransceiverPlant outputs
+struct PlantOutputs {  // the TransceiverPlant FMU's outputs (docs/fmus.md)
   Eigen::Vector2d gimbal_angle = Eigen::Vector2d::Zero();  //!< [rad] inner (azimuth), outer (elevation)
   Eigen::Vector2d gimbal_rate = Eigen::Vector2d::Zero();   //!< [rad/s]
   Eigen::Vector3d platform_r = Eigen::Vector3d::Zero();    //!< [m] free-joint translation of PF relative to OGF, OGF
