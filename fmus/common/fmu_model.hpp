@@ -5,9 +5,10 @@
 // wrappers and the generator number the variables with the one value_reference() below.
 //
 // A model writes its variable table once, as an X-macro of rows X(enumerator, VariableSpec fields...), and
-// expands it twice: PYSIM_FMU_VARIABLE_ENUM makes the enumerators (positions in the table) and
-// PYSIM_FMU_VARIABLE_SPEC the VariableSpec rows, so that the enum and the table cannot drift apart (the
-// value reference is a function of the table position alone, as in modelica/Reference-FMUs).
+// expands it: PYSIM_FMU_VARIABLE_ENUM makes the enumerators (positions in the table), PYSIM_FMU_VARIABLE_SPEC
+// the VariableSpec rows and PYSIM_FMU_VARIABLE_SIZE a constexpr array of sizes for static_asserts, so that the
+// enum, the table and the model's types cannot drift apart (the value reference is a function of the table
+// position alone, as in modelica/Reference-FMUs).
 //
 // Lifecycle (one per instance, libcosim-style): instantiate -> parameters and initial inputs are set ->
 // Model::initialize(values, t0) -> Model::step(values, t, h) per communication step -> destruction.
