@@ -28,7 +28,7 @@ H = 1e-3
 
 def base_motion(n: int):
     t = H * np.arange(n)
-    # 1 mrad-class slow attitude motion plus a 0.5 urad 40 Hz wheel mode, per axis (DESIGN: the paper's MRO
+    # 1 mrad-class slow attitude motion plus a 0.5 urad 40 Hz wheel mode, per axis (docs/architecture.md: the paper's MRO
     # properties); small angles -> quaternion, with consistent rate and acceleration.
     f = np.array([0.02, 0.013, 0.027])
     a = np.array([5e-4, 4e-4, 3e-4])

@@ -181,3 +181,20 @@ def test_functions_are_short_or_say_why(limit):
                 if "long because" not in head:
                     bad.append(f"{m}.{node.name}: {_code_lines(node)} lines")
     assert bad == []
+
+
+def test_no_file_cites_a_document_outside_the_repository():
+    # The project stands on its own: what it needs from the design and interface documents is in docs/.
+    import subprocess
+
+    repo = SRC.parent
+    files = subprocess.run(["git", "ls-files"], cwd=repo, capture_output=True, text=True, check=True).stdout.split()
+    outside = ("DESIGN" + ".md", "ICD" + ".md", "shared" + "/reference", "../" + "shared")
+    bad = []
+    for name in files:
+        path = repo / name
+        if path.suffix in (".png", ".fmu", ".so", ".nc") or not path.is_file():
+            continue
+        text = path.read_text(errors="replace")
+        bad += [f"{name}: {o}" for o in outside if o in text]
+    assert bad == []

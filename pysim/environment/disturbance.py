@@ -33,7 +33,7 @@ from numpy.polynomial import hermite_e
 from scipy import optimize, signal
 from scipy.integrate import trapezoid  # numpy.trapezoid needs numpy 2; pyproject allows 1.24
 
-from . import _rotation, _spectral
+from . import _spectral
 from ._common import check_duration, resolve_case, sample_count
 from .attitude import attitude_dataset
 from .attitude_file import read_attitude_file

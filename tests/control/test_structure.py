@@ -1,6 +1,6 @@
 """The shape of pysim.control (docs/control.md, "Structure"): the runtime imports neither its analysis nor the
-truth environment, imports go one way, no module imports another's private names, and no file cites
-documents that are not in the repository."""
+truth environment, imports go one way, no module imports another's private names; tests/test_architecture.py checks
+that no file cites documents outside the repository."""
 from __future__ import annotations
 
 import ast
@@ -13,7 +13,6 @@ import pytest
 import pysim.control
 
 RUNTIME = Path(pysim.control.__file__).parent
-REPO = Path(__file__).resolve().parents[2]
 
 
 def _modules(folder: Path):
@@ -45,11 +44,3 @@ def test_no_private_names_across_modules_and_one_way_imports(path):
             base = node.value
             ok = (isinstance(base, ast.Name) and base.id in ("self", "cls")) or node.attr in own
             assert ok, f"{path.name}:{node.lineno}: reaches into {ast.unparse(node)}"
-
-
-@pytest.mark.parametrize("folder", ["pysim/control", "tests/control"])
-def test_no_citations_of_missing_documents(folder):
-    for path in (REPO / folder).rglob("*.py"):
-        text = path.read_text()
-        for name in ("DESIGN" + ".md", "ICD" + ".md"):
-            assert name not in text, f"{path} cites {name}"
