@@ -19,10 +19,12 @@ def _modules(folder: Path):
     return sorted(p for p in folder.rglob("*.py"))
 
 
-def test_runtime_imports_neither_analysis_nor_environment():
+def test_runtime_imports_neither_analysis_nor_environment(tmp_path):
     code = ("import sys, pysim.control; "
             "print(sorted(m for m in sys.modules if m.startswith(('pysim.environment', 'pysim.control.analysis'))))")
-    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    # run outside the repository: its source folder would shadow the installed package (and its _core)
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                         cwd=tmp_path).stdout
     assert out.strip() == "[]", out
 
 
