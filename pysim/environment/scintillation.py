@@ -178,6 +178,26 @@ def _check_positive(name: str, value: object) -> float:
     return float(value)
 
 
+def _beam_intensities(n: int, fs: float, fc: float, beams: int, alpha: float, beta: float, si: float,
+                      distribution: str, seed) -> np.ndarray:
+    """(beams, n) unit-mean irradiance fluctuations of independent beams, correlated in time by the
+    frozen-flow spectrum with corner ``fc``: gamma-gamma (the product of two gamma variates) or lognormal."""
+    rng = np.random.default_rng(seed)
+    factors = 2 if distribution == "gamma-gamma" else 1
+
+    def psd(f: np.ndarray) -> np.ndarray:
+        s = (1 + (f / fc) ** 2) ** (-4 / 3)
+        return s / (np.sum(s[1:]) * f[1])  # unit variance of the synthesised process
+
+    # The autocovariance of this PSD decays as exp(-2 pi f_c tau): 30 / (2 pi f_c) s is ample.
+    g = _spectral.synthesize(psd, n, fs, rng, n_series=beams * factors,
+                             margin_samples=int(30 / (2 * math.pi * fc) * fs) + 16, single=True)[0]
+    if distribution == "gamma-gamma":
+        return _to_gamma(g[:beams], alpha) * _to_gamma(g[beams:], beta)
+    s2 = math.log1p(si)
+    return np.exp(np.float32(math.sqrt(s2)) * g - np.float32(s2 / 2))
+
+
 def scintillation(case: str | os.PathLike, duration_s: float, seed=None, *, link: LinkBudget | None = None,
                   wind_speed_m_s: float = HV57_WIND_M_S, zenith_deg: float = 70.0,
                   index: float | None = None, distribution: str = "gamma-gamma", n_beams: int | None = None):
@@ -240,21 +260,7 @@ def scintillation(case: str | os.PathLike, duration_s: float, seed=None, *, link
     fc = temporal_corner_frequency(wind, link.wavelength_m, float(zenith_deg))
     fs = SAMPLE_RATE_HZ
     n = sample_count(duration, fs)
-    rng = np.random.default_rng(seed)
-    factors = 2 if distribution == "gamma-gamma" else 1
-
-    def psd(f: np.ndarray) -> np.ndarray:
-        s = (1 + (f / fc) ** 2) ** (-4 / 3)
-        return s / (np.sum(s[1:]) * f[1])  # unit variance of the synthesised process
-
-    # The autocovariance of this PSD decays as exp(-2 pi f_c tau): 30 / (2 pi f_c) s is ample.
-    g = _spectral.synthesize(psd, n, fs, rng, n_series=beams * factors,
-                             margin_samples=int(30 / (2 * math.pi * fc) * fs) + 16, single=True)[0]
-    if distribution == "gamma-gamma":
-        intensity = _to_gamma(g[:beams], alpha) * _to_gamma(g[beams:], beta)
-    else:
-        s2 = math.log1p(si)
-        intensity = np.exp(np.float32(math.sqrt(s2)) * g - np.float32(s2 / 2))
+    intensity = _beam_intensities(n, fs, fc, beams, alpha, beta, si, distribution, seed)
     fluct = intensity.mean(axis=0, dtype=np.float64)
     mean_irr = link.irradiance_per_watt(divergence, offset, float(zenith_deg))
     irradiance = mean_irr * fluct
