@@ -197,8 +197,13 @@ def _save(result, out: Path, figures: bool) -> list[Path]:
 def _validate(duration: float) -> int:
     import fmpy.validation
 
-    from . import artifacts
+    from . import api, artifacts
 
+    try:  # the arguments first, before the slow checks
+        api.prepare_scenario("paper", duration=duration)
+    except api.ScenarioError as e:
+        _error(str(e))
+        return EXIT_BAD_INPUT
     ok = True
     for name in artifacts.FMU_NAMES:
         for version in (2, 3):

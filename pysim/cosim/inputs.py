@@ -10,6 +10,7 @@ raised here, before any FMU is touched.
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from typing import Any, Callable, Sequence
 
@@ -17,6 +18,7 @@ import numpy as np
 
 from .. import environment as env
 from ..constants import K_OS
+from ..environment.scintillation import SAMPLE_RATE_HZ as SCINTILLATION_RATE_HZ
 from ..scenario import Scenario, ScenarioError
 
 #: The random streams of a run, each seeded from the scenario's one seed.
@@ -117,14 +119,73 @@ def _estimator_psd(sc: Scenario) -> Callable[[np.ndarray], np.ndarray] | None:
     return lambda f_hz: env.disturbance_psd(case, f_hz, scale=scale)
 
 
+# Memory of a run, fitted to the peak RSS of the paper scenario over 600 s (364 MB above the process's
+# start; this estimate: 373 MB): per step, the recorder's row (~170 B), its copy into the Dataset and the
+# environment series at the steps; per synthesised scintillation sample and series, the float32 samples and
+# their spectrum.
+BYTES_PER_STEP = 300  #: [bytes]
+BYTES_PER_SCINTILLATION_SAMPLE = 20  #: [bytes]
+
+
+def available_memory_bytes() -> int:
+    """Memory the system can give a new allocation now (``MemAvailable``; physical pages as a fallback)."""
+    try:
+        with open("/proc/meminfo") as f:
+            for line in f:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except OSError:
+        pass
+    return os.sysconf("SC_AVPHYS_PAGES") * os.sysconf("SC_PAGE_SIZE")
+
+
+def memory_estimate(sc: Scenario) -> tuple[int, str]:
+    """Bytes a run of ``sc`` needs (the order of magnitude), and the key that decides most of it."""
+    span = sc.duration_s + 2.0
+    steps = BYTES_PER_STEP * sc.n_steps
+    scint = 0
+    if sc.scintillation.case in env.SCINTILLATION_CASES:
+        beams = env.SCINTILLATION_CASES[sc.scintillation.case][0]
+        series = beams * (2 if sc.scintillation.distribution == "gamma-gamma" else 1)
+        fc = env.temporal_corner_frequency(sc.scintillation.wind_speed_m_s, sc.link.wavelength_m,
+                                           sc.scintillation.zenith_deg)
+        rate = SCINTILLATION_RATE_HZ
+        margin = 30.0 / (2.0 * math.pi * fc) * rate  # the synthesis' start-up margin (pysim.environment)
+        scint = int(BYTES_PER_SCINTILLATION_SAMPLE * series * (span * rate + margin))
+        if margin > span * rate:
+            return steps + scint, "scintillation.wind_speed_m_s"
+    return steps + scint, "duration_s"
+
+
+def check_memory(sc: Scenario, available: int | None = None) -> None:
+    """Refuse a run that would not fit in memory, before anything is allocated.
+
+    Raises
+    ------
+    ScenarioError
+        Naming the key that decides the size, the estimate and what would fit.
+    """
+    need, key = memory_estimate(sc)
+    avail = available_memory_bytes() if available is None else available
+    if need <= 0.8 * avail:
+        return
+    value = sc.scintillation.wind_speed_m_s if key.startswith("scintillation") else sc.duration_s
+    fits = (f"a duration_s up to about {0.8 * avail / need * sc.duration_s:.3g} s" if key == "duration_s"
+            else "a larger wind speed (the turbulence's correlation time sets the synthesis' length)")
+    raise ScenarioError(f"{sc.source}: {key} = {value!r}: the run needs about {need / 2**30:.3g} GiB of memory, "
+                        f"{avail / 2**30:.3g} GiB are available; expected {fits}")
+
+
 def prepare(sc: Scenario) -> RunInputs:
     """Everything a run of ``sc`` needs, computed before the first step.
 
     Raises
     ------
     ScenarioError
-        A user's data file is malformed or too short (the message names the key, the file and the line).
+        A user's data file is malformed or too short (the message names the key, the file and the line), or
+        the run would not fit in memory (:func:`check_memory`).
     """
+    check_memory(sc)
     h, spf, n, t0 = sc.rates.h_s, sc.rates.steps_per_frame, sc.n_steps, 0.0
     seeds = stream_seeds(sc.seed)
     t = t0 + np.arange(n + 1) * h  # integer steps, never accumulated

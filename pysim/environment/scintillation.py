@@ -134,9 +134,14 @@ def temporal_corner_frequency(wind_speed_m_s: float, wavelength_m: float = 1064e
     return wind_speed_m_s / (2 * math.pi * rho_f)
 
 
+#: [deg] the plane-parallel atmosphere of the model holds below this zenith angle
+MAX_ZENITH_DEG = 85.0
+
+
 def _check_zenith(zenith_deg: float) -> None:
-    if not (isinstance(zenith_deg, (int, float)) and 0.0 <= zenith_deg < 85.0):
-        raise ValueError(f"zenith_deg must be a number in [0, 85) deg (plane-parallel atmosphere); got {zenith_deg!r}")
+    if not (isinstance(zenith_deg, (int, float)) and 0.0 <= zenith_deg < MAX_ZENITH_DEG):
+        raise ValueError(f"zenith_deg must be a number in [0, {MAX_ZENITH_DEG:g}) deg (plane-parallel atmosphere); "
+                         f"got {zenith_deg!r}")
 
 
 # Gaussian-to-gamma quantile tables on a uniform grid; beyond +-8.5 sigma

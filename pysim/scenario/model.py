@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 
 from ..control import ControlConfig, ProcessingConfig
 from ..environment import LinkBudget
-from ..environment.scintillation import HV57_WIND_M_S
+from ..environment.scintillation import HV57_WIND_M_S, MAX_ZENITH_DEG
 from ..schema import param, to_dict
 
 @dataclass
@@ -58,8 +58,8 @@ class ScintillationConfig:
     wind_speed_m_s: float = param(HV57_WIND_M_S, "transverse wind speed of the frozen-flow turbulence "
                                   "(default the Hufnagel-Valley 5/7 rms wind)", "m/s", lo=0.0, lo_open=True,
                                   hi=1e3)
-    zenith_deg: float = param(70.0, "zenith angle of the ground station (paper 2.4: 70 deg)", "deg",
-                              lo=0.0, hi=89.0)
+    zenith_deg: float = param(70.0, "zenith angle of the ground station (paper 2.4: 70 deg; the model's plane-"
+                              "parallel atmosphere holds below 85 deg)", "deg", lo=0.0, hi=MAX_ZENITH_DEG, hi_open=True)
     distribution: str = param("gamma-gamma", "irradiance distribution of one beam",
                               choices=("gamma-gamma", "lognormal"))
     n_beams: int = param(1, "data files only: beams whose total power multiplies the file's "

@@ -206,3 +206,34 @@ def test_sigterm_and_sighup_clean_up_like_ctrl_c(tmp_path, signame):
     assert "stopped by signal" in err
     assert list(tmp.iterdir()) == []  # extracted FMU folders removed
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("patch, key", [
+    ("duration_s = 1e6\n", "duration_s"),
+    ("[scintillation]\nwind_speed_m_s = 1e-9\n", "scintillation.wind_speed_m_s"),
+])
+def test_a_run_that_cannot_fit_in_memory_is_refused_before_it_starts(tmp_path, capsys, patch, key):
+    f = tmp_path / "big.toml"
+    f.write_text(patch)
+    out = tmp_path / "out"
+    assert cli.main(["run", str(f), "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert key in err and "GiB of memory" in err and "expected" in err
+    assert not out.exists()
+
+
+def test_the_memory_estimate_scales_with_the_run():
+    from pysim.cosim.inputs import check_memory, memory_estimate
+
+    sc = S.load_scenario("paper")
+    small, _ = memory_estimate(S.with_overrides(sc, duration=10.0))
+    large, key = memory_estimate(S.with_overrides(sc, duration=1000.0))
+    assert key == "duration_s" and 90 < large / small < 110  # linear in the duration (plus 2 s of margin)
+    check_memory(sc)  # the paper run fits on any machine that runs the tests
+    with pytest.raises(S.ScenarioError, match="duration_s = 60.0"):
+        check_memory(sc, available=small // 10)
+
+
+def test_validate_checks_its_arguments_first(capsys):
+    assert cli.main(["validate", "--duration", "0.0005"]) == 2
+    assert "whole number of steps" in capsys.readouterr().err
