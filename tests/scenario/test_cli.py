@@ -237,3 +237,20 @@ def test_the_memory_estimate_scales_with_the_run():
 def test_validate_checks_its_arguments_first(capsys):
     assert cli.main(["validate", "--duration", "0.0005"]) == 2
     assert "whole number of steps" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("how", ["relative", "absolute"])
+def test_user_files_resolve_against_the_scenario_folder(tmp_path, monkeypatch, how):
+    # A background map named relative to the scenario file reaches the FMU as an absolute path, whatever the
+    # working folder and however the scenario is named on the command line.
+    import numpy as np
+
+    folder = tmp_path / "study"
+    folder.mkdir()
+    np.savetxt(folder / "bg.txt", np.full((128, 128), 10.0))
+    (folder / "s.toml").write_text('name = "rel"\nduration_s = 0.2\n[detector]\nbackground_file = "bg.txt"\n')
+    monkeypatch.chdir(tmp_path)
+    arg = "study/s.toml" if how == "relative" else str(folder / "s.toml")
+    sc = S.load_scenario(arg)
+    assert sc.detector.background_file == str(folder / "bg.txt")
+    assert cli.main(["run", arg, "--no-figures", "--out", str(tmp_path / "out")]) == 0
