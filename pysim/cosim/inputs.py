@@ -18,6 +18,7 @@ import numpy as np
 
 from .. import environment as env
 from ..constants import K_OS
+from ..control.analysis import core_plant_matrices, environment_disturbance_psd
 from ..environment.scintillation import SAMPLE_RATE_HZ as SCINTILLATION_RATE_HZ
 from ..scenario import Scenario, ScenarioError
 
@@ -46,10 +47,7 @@ def uplink_direction_for_error(error_px: Sequence[float]) -> np.ndarray:
 
 def plant_matrices() -> tuple[np.ndarray, np.ndarray]:
     """K_pose (eq. 4) and K_vcf (eq. 5) of the plant's built-in description (the one the FMU uses)."""
-    from .. import _core
-
-    plant = _core.transceiver.Plant(_core.transceiver.PlantParams())
-    return np.asarray(plant.K_pose()), np.asarray(plant.K_vcf())
+    return core_plant_matrices()
 
 
 @dataclass
@@ -112,11 +110,7 @@ def _detector_parameters(sc: Scenario, seed: int) -> dict[str, Any]:
 
 def _estimator_psd(sc: Scenario) -> Callable[[np.ndarray], np.ndarray] | None:
     """The estimator's view of the basebody motion: a built-in case's PSD, handed over as data."""
-    est = sc.control.estimator
-    if sc.control.uplink.estimator == "none":
-        return None
-    case, scale = est.disturbance_case, est.disturbance_scale
-    return lambda f_hz: env.disturbance_psd(case, f_hz, scale=scale)
+    return None if sc.control.uplink.estimator == "none" else environment_disturbance_psd(sc.control)
 
 
 # Memory of a run, fitted to the peak RSS of the paper scenario over 600 s (364 MB above the process's
